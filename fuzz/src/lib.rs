@@ -1,1 +1,70 @@
-//! fuzz helpers
+//! The checks behind each fuzz target, as plain functions so the corpus test and the
+//! fuzzers run the same code. Each panics only if a decoder broke its contract.
+#![allow(clippy::panic, clippy::expect_used, reason = "a fuzz check reports by panicking")]
+
+use arbitrary::{Arbitrary, Unstructured};
+use teleecho_protocol::{FrameDecoder, Message, Validate, decode_frame, encode_frame};
+
+/// Any bytes: `decode_frame` returns a typed error, or a valid message that re-encodes to
+/// a frame decoding to the same message.
+pub fn decode_frame_check(data: &[u8]) {
+    if let Ok((message, used)) = decode_frame(data) {
+        assert!(used <= data.len());
+        assert!(message.validate().is_ok(), "decoded an invalid message");
+        let frame = encode_frame(&message).expect("a decoded message re-encodes");
+        assert_eq!(decode_frame(&frame).expect("and decodes").0, message);
+    }
+}
+
+/// Any bytes, split at positions the first byte chooses: the streaming decoder agrees
+/// with one-shot decoding of the same stream.
+pub fn stream_decoder_check(data: &[u8]) {
+    let Some((&step, stream)) = data.split_first() else {
+        return;
+    };
+    let step = usize::from(step).max(1);
+    let mut decoder = FrameDecoder::new();
+    let mut streamed = Vec::new();
+    let mut stream_error = None;
+    for chunk in stream.chunks(step) {
+        let decoded = decoder.push(chunk);
+        streamed.extend(decoded.messages);
+        if decoded.error.is_some() {
+            stream_error = decoded.error;
+            break;
+        }
+    }
+    // One-shot decoding of the same bytes, frame by frame, up to the first error.
+    let mut oneshot = Vec::new();
+    let mut rest = stream;
+    let oneshot_error = loop {
+        match decode_frame(rest) {
+            Ok((message, used)) => {
+                oneshot.push(message);
+                rest = rest.get(used..).unwrap_or_default();
+            }
+            Err(error) => break error,
+        }
+    };
+    assert_eq!(streamed, oneshot, "streaming and one-shot decoding disagree");
+    match stream_error {
+        // The streaming decoder stops on the same error one-shot decoding reports.
+        Some(error) => assert_eq!(error, oneshot_error),
+        // Or it is waiting for more bytes: the rest is an incomplete frame.
+        None => assert!(matches!(
+            oneshot_error,
+            teleecho_protocol::DecodeError::Truncated { .. }
+        )),
+    }
+}
+
+/// Structured input: any message that encodes decodes back to itself.
+pub fn roundtrip_check(data: &[u8]) {
+    let Ok(message) = Message::arbitrary(&mut Unstructured::new(data)) else {
+        return;
+    };
+    match encode_frame(&message) {
+        Ok(frame) => assert_eq!(decode_frame(&frame).expect("own frame").0, message),
+        Err(_) => assert!(message.validate().is_err(), "a valid message failed to encode"),
+    }
+}

@@ -125,6 +125,25 @@ fn split_header(bytes: &[u8]) -> Result<FrameHeader, DecodeError> {
     FrameHeader::parse(head)
 }
 
+/// What one [`FrameDecoder::push`] produced.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Decoded {
+    /// Complete messages, in stream order.
+    pub messages: Vec<Message>,
+    /// The error that stopped decoding, if one did.
+    pub error: Option<DecodeError>,
+}
+
+impl Decoded {
+    /// The messages if no error occurred, else the error.
+    pub fn into_result(self) -> Result<Vec<Message>, DecodeError> {
+        match self.error {
+            None => Ok(self.messages),
+            Some(error) => Err(error),
+        }
+    }
+}
+
 /// Incremental decoder for a byte stream that arrives in arbitrary pieces.
 ///
 /// It buffers at most one frame (header plus [`MAX_PAYLOAD_LEN`]); a bad header is reported
@@ -140,26 +159,35 @@ impl FrameDecoder {
         FrameDecoder::default()
     }
 
-    /// Feeds bytes, returning every complete message they finish. Stops at the first error;
-    /// the stream is then out of step and should be closed.
-    pub fn push(&mut self, mut bytes: &[u8]) -> Result<Vec<Message>, DecodeError> {
+    /// Feeds bytes and returns every complete message they finish, in order, plus the
+    /// error that stopped decoding, if any. Messages before an error are kept (an e-stop
+    /// followed by garbage still counts); after an error the stream is out of step and the
+    /// caller should close it.
+    pub fn push(&mut self, mut bytes: &[u8]) -> Decoded {
         let mut messages = Vec::new();
-        loop {
-            let wanted = self.wanted()?;
+        let error = loop {
+            let wanted = match self.wanted() {
+                Ok(wanted) => wanted,
+                Err(error) => break Some(error),
+            };
             if self.buffer.len() >= HEADER_LEN && self.buffer.len() == wanted {
                 let decoded = decode_frame(&self.buffer);
                 self.buffer.clear();
-                messages.push(decoded?.0);
+                match decoded {
+                    Ok((message, _)) => messages.push(message),
+                    Err(error) => break Some(error),
+                }
                 continue;
             }
             if bytes.is_empty() {
-                return Ok(messages);
+                break None;
             }
             let take = (wanted - self.buffer.len()).min(bytes.len());
             let (now, later) = bytes.split_at(take);
             self.buffer.extend_from_slice(now);
             bytes = later;
-        }
+        };
+        Decoded { messages, error }
     }
 
     /// Bytes buffered towards the next frame.

@@ -16,7 +16,7 @@ pub mod validate;
 
 pub use close::CloseCode;
 pub use error::{DecodeError, EncodeError};
-pub use frame::{FrameDecoder, FrameHeader, MAX_PAYLOAD_LEN, decode_frame, encode_frame};
+pub use frame::{Decoded, FrameDecoder, FrameHeader, MAX_PAYLOAD_LEN, decode_frame, encode_frame};
 pub use messages::*;
 pub use types::*;
 pub use validate::{Validate, ValidationError};

@@ -113,6 +113,16 @@ pub fn text(field: &'static str, value: &str) -> Result<(), ValidationError> {
     max_len(field, value.len(), MAX_TEXT_LEN)
 }
 
+/// Shortens `text` to at most [`MAX_TEXT_LEN`] bytes on a character boundary, so free-form
+/// reasons always fit a message.
+pub fn truncate_text(text: &str) -> String {
+    let mut end = text.len().min(MAX_TEXT_LEN);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    text.get(..end).unwrap_or_default().to_owned()
+}
+
 /// Fails with `field` unless the pose is finite with a unit quaternion.
 pub fn pose(field: &'static str, pose: &Pose) -> Result<(), ValidationError> {
     finite(field, &pose.translation_m)?;

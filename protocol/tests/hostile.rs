@@ -76,7 +76,7 @@ fn every_truncation_is_reported_as_truncated() {
                 other => panic!("cut at {cut}/{} gave {other:?}", frame.len()),
             }
             // The streaming decoder just waits for more.
-            assert_eq!(FrameDecoder::new().push(prefix), Ok(vec![]));
+            assert_eq!(FrameDecoder::new().push(prefix).into_result(), Ok(vec![]));
             checked += 1;
         }
     }
@@ -110,7 +110,7 @@ fn oversized_announcement_is_refused_before_buffering() {
     header[4..].copy_from_slice(&(MAX_PAYLOAD_LEN + 1).to_le_bytes());
     let mut decoder = FrameDecoder::new();
     assert_eq!(
-        decoder.push(&header),
+        decoder.push(&header).into_result(),
         Err(DecodeError::TooLarge {
             announced: MAX_PAYLOAD_LEN + 1,
             max: MAX_PAYLOAD_LEN

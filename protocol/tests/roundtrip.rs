@@ -72,7 +72,7 @@ fn streaming_decoder_reassembles_frames_split_anywhere() {
     while !rest.is_empty() {
         let chunk = messages.rng().random_range(1..=rest.len().min(700));
         let (now, later) = rest.split_at(chunk);
-        received.extend(decoder.push(now).expect("valid stream"));
+        received.extend(decoder.push(now).into_result().expect("valid stream"));
         rest = later;
     }
     assert_eq!(decoder.buffered(), 0);

@@ -1,1 +1,13 @@
-//! placeholder
+//! The console's sans-IO core. [`MasterSession`] runs one control session to an ambulance:
+//! handshake, heartbeats, command numbering under the session nonce, and the approval flow
+//! (a plan is proposed, shown, and approved only by an explicit operator act). The shape
+//! model, target localisation and planning join this crate in later issues; it never
+//! depends on tokio, egui or the OS clock.
+
+mod config;
+mod event;
+mod session;
+
+pub use config::MasterConfig;
+pub use event::{MasterEvent, SessionError};
+pub use session::{LinkSummary, MasterSession, PendingPlan};

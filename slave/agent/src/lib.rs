@@ -1,1 +1,11 @@
-//! placeholder
+//! The ambulance agent's shell: a QUIC endpoint that feeds the sans-IO [`SlaveCore`] and
+//! carries out its outputs. One task owns the core; each connection has a reader and a
+//! writer task joined to it by bounded channels, so a slow console can only hurt itself.
+//!
+//! [`SlaveCore`]: teleecho_slave_core::SlaveCore
+
+mod agent;
+pub mod cli;
+mod connection;
+
+pub use agent::{Agent, AgentHandle, AgentOptions};

@@ -1,2 +1,26 @@
-//! placeholder
-fn main() {}
+//! `teleecho-slave`: the ambulance agent. See `teleecho-slave --help`.
+
+use clap::Parser;
+use teleecho_slave::Agent;
+use teleecho_slave::cli::SlaveArgs;
+use tracing::{info, warn};
+
+#[tokio::main]
+async fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info".into()),
+        )
+        .init();
+    let resolved = SlaveArgs::parse().resolve()?;
+    if let Some(endpoint) = resolved.zenoh_listen.or(resolved.zenoh_connect) {
+        warn!(%endpoint, "the zenoh data plane (point clouds, telemetry) is not built yet; control link only");
+    }
+    let agent = Agent::spawn(resolved.options)?;
+    info!(addr = %agent.local_addr(), "ambulance agent running; Ctrl-C to stop");
+    tokio::signal::ctrl_c().await?;
+    info!("shutting down");
+    agent.shutdown().await;
+    Ok(())
+}

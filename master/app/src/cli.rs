@@ -1,0 +1,265 @@
+//! The `teleecho-master` command line and its optional TOML config file. Flags win over the
+//! file, the file over the defaults.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use clap::{Args, Parser, Subcommand};
+use serde::Deserialize;
+use teleecho_link::{FleetFiles, LinkSettings};
+use teleecho_master_core::MasterConfig;
+use teleecho_protocol::Role;
+use teleecho_protocol::link::HeartbeatConfig;
+
+use crate::console::ConsoleOptions;
+
+/// The TeleEcho sonographer's console. Connects to an ambulance over QUIC with mutual TLS,
+/// shows its state, and sends motion plans only after the operator approves them.
+#[derive(Debug, Parser)]
+#[command(name = "teleecho-master", version, about, long_about = None)]
+pub struct MasterArgs {
+    /// A tool instead of a session.
+    #[command(subcommand)]
+    pub command: Option<Tool>,
+    /// How to run the session.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// Session options.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Connect to the ambulance agent at this UDP address.
+    #[arg(long, value_name = "ADDR:PORT", conflicts_with = "loopback")]
+    pub connect: Option<SocketAddr>,
+    /// Start a simulated ambulance in this process on 127.0.0.1, with throwaway
+    /// certificates, and connect to it.
+    #[arg(long)]
+    pub loopback: bool,
+    /// Certificate directory: ca.crt plus console.crt/.key (or observer.crt/.key).
+    #[arg(long, value_name = "DIR")]
+    pub certs: Option<PathBuf>,
+    /// Which identity in the certificate directory to use.
+    #[arg(long, value_name = "ROLE", value_parser = ["console", "observer"])]
+    pub identity: Option<String>,
+    /// The ambulance's name, which its certificate must carry [default: ambulance-1].
+    #[arg(long, value_name = "NAME")]
+    pub ambulance: Option<String>,
+    /// No window: print a status line each second (the graphical console comes later;
+    /// until then every run is headless).
+    #[arg(long)]
+    pub headless: bool,
+    /// Exit after this many seconds: 0 if the session stayed healthy, 1 if not
+    /// [default: run until Ctrl-C; 5 in loopback].
+    #[arg(long, value_name = "N")]
+    pub seconds: Option<u64>,
+    /// Operator name recorded in approvals [default: $USER].
+    #[arg(long, value_name = "NAME")]
+    pub operator: Option<String>,
+    /// TOML file with any of these settings (see docs/config.md).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Heartbeat interval, milliseconds [default: 50].
+    #[arg(long, value_name = "MS")]
+    pub heartbeat_ms: Option<u64>,
+    /// Silence after which the ambulance counts as lost, milliseconds [default: 200].
+    #[arg(long, value_name = "MS")]
+    pub peer_timeout_ms: Option<u64>,
+    /// How long to wait for the ambulance to answer, seconds [default: 5].
+    #[arg(long, value_name = "S")]
+    pub connect_timeout_s: Option<u64>,
+}
+
+/// Tools.
+#[derive(Debug, Subcommand)]
+pub enum Tool {
+    /// Create a fleet CA and ambulance, console and observer certificates.
+    Certs(CertsArgs),
+    /// Measure the system on this machine.
+    Bench {
+        /// What to measure.
+        #[command(subcommand)]
+        what: BenchTarget,
+    },
+}
+
+/// `certs` options.
+#[derive(Debug, Args)]
+pub struct CertsArgs {
+    /// Directory to write ca.crt, ca.key, ambulance.*, console.*, observer.* into.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Fleet name, in the CA's subject.
+    #[arg(long, default_value = "teleecho")]
+    pub fleet: String,
+    /// The ambulance's name (its certificate's CN and DNS name).
+    #[arg(long, default_value = "ambulance-1")]
+    pub ambulance: String,
+    /// The commanding console's name.
+    #[arg(long, default_value = "console-1")]
+    pub console: String,
+    /// The observer's name.
+    #[arg(long, default_value = "observer-1")]
+    pub observer: String,
+    /// Validity of every certificate, days.
+    #[arg(long, default_value_t = 365)]
+    pub days: i64,
+    /// Overwrite an existing CA in DIR.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchTarget {
+    /// Command round trip over loopback QUIC, and message encode/decode throughput.
+    Link {
+        /// Commands to time.
+        #[arg(long, default_value_t = 2000)]
+        iterations: usize,
+    },
+}
+
+/// The config file: every field optional, same meaning as the flag of the same name.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MasterFile {
+    /// See `--connect`.
+    pub connect: Option<SocketAddr>,
+    /// See `--certs`.
+    pub certs: Option<PathBuf>,
+    /// See `--identity`.
+    pub identity: Option<String>,
+    /// See `--ambulance`.
+    pub ambulance: Option<String>,
+    /// See `--operator`.
+    pub operator: Option<String>,
+    /// See `--heartbeat-ms`.
+    pub heartbeat_ms: Option<u64>,
+    /// See `--peer-timeout-ms`.
+    pub peer_timeout_ms: Option<u64>,
+    /// See `--connect-timeout-s`.
+    pub connect_timeout_s: Option<u64>,
+    /// How long an approval stays valid, seconds [default: 10].
+    pub approval_validity_s: Option<f64>,
+}
+
+impl MasterFile {
+    /// Reads and parses a config file.
+    pub fn load(path: &Path) -> anyhow::Result<MasterFile> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config file {}", path.display()))?;
+        toml::from_str(&text).with_context(|| format!("invalid config file {}", path.display()))
+    }
+}
+
+/// Where the session goes.
+pub enum Target {
+    /// An in-process simulated ambulance.
+    Loopback,
+    /// A remote ambulance.
+    Remote(ConsoleOptions),
+}
+
+/// The settings a run uses, after merging flags, file and defaults.
+pub struct Resolved {
+    /// Where to connect.
+    pub target: Target,
+    /// Session settings.
+    pub session: MasterConfig,
+    /// Transport settings.
+    pub link: LinkSettings,
+    /// How long to run.
+    pub seconds: Option<u64>,
+    /// Operator name for approvals.
+    pub operator: String,
+}
+
+impl RunArgs {
+    /// Merges flags over the config file over defaults; loads certificates for `--connect`.
+    pub fn resolve(self) -> anyhow::Result<Resolved> {
+        let file = match &self.config {
+            Some(path) => MasterFile::load(path)?,
+            None => MasterFile::default(),
+        };
+        let defaults = MasterConfig::default();
+        let heartbeat = HeartbeatConfig {
+            interval: millis(self.heartbeat_ms.or(file.heartbeat_ms), defaults.heartbeat.interval),
+            peer_timeout: millis(
+                self.peer_timeout_ms.or(file.peer_timeout_ms),
+                defaults.heartbeat.peer_timeout,
+            ),
+        };
+        if heartbeat.peer_timeout <= heartbeat.interval {
+            bail!("the peer timeout must be longer than the heartbeat interval");
+        }
+        let identity = self
+            .identity
+            .or(file.identity)
+            .unwrap_or_else(|| "console".into());
+        let role = Role::from_name(&identity)
+            .filter(|r| *r != Role::Ambulance)
+            .with_context(|| format!("--identity must be console or observer, not {identity}"))?;
+        let approval_validity = match file.approval_validity_s {
+            Some(s) if s.is_finite() && s > 0.0 => Duration::from_secs_f64(s),
+            Some(s) => bail!("approval_validity_s must be positive, got {s}"),
+            None => defaults.approval_validity,
+        };
+        let session = MasterConfig {
+            role,
+            heartbeat,
+            approval_validity,
+            ..defaults
+        };
+        let link = LinkSettings::default();
+        let operator = self
+            .operator
+            .or(file.operator)
+            .or_else(|| std::env::var("USER").ok())
+            .unwrap_or_else(|| "operator".into());
+        let connect = self.connect.or(file.connect);
+        let target = if self.loopback {
+            Target::Loopback
+        } else if let Some(remote) = connect {
+            let certs = self.certs.or(file.certs).context(
+                "--connect needs --certs DIR with ca.crt and console.crt/.key \
+                 (teleecho-master certs --out DIR makes them)",
+            )?;
+            let fleet = FleetFiles::new(certs);
+            Target::Remote(ConsoleOptions {
+                remote,
+                ambulance: self
+                    .ambulance
+                    .or(file.ambulance)
+                    .unwrap_or_else(|| "ambulance-1".into()),
+                ca: fleet.ca()?,
+                identity: Some(fleet.identity(&identity)?),
+                session: session.clone(),
+                link,
+                connect_timeout: Duration::from_secs(
+                    self.connect_timeout_s.or(file.connect_timeout_s).unwrap_or(5),
+                ),
+            })
+        } else {
+            bail!("say where to connect: --connect ADDR:PORT, or --loopback for a simulated ambulance");
+        };
+        let seconds = match (&target, self.seconds) {
+            (_, Some(n)) => Some(n),
+            (Target::Loopback, None) => Some(5),
+            (Target::Remote(_), None) => None,
+        };
+        Ok(Resolved {
+            target,
+            session,
+            link,
+            seconds,
+            operator,
+        })
+    }
+}
+
+fn millis(value: Option<u64>, default: Duration) -> Duration {
+    value.map_or(default, Duration::from_millis)
+}

@@ -1,0 +1,44 @@
+//! The slave core's settings.
+
+use std::time::Duration;
+
+use teleecho_protocol::PROTOCOL_VERSION;
+use teleecho_protocol::link::HeartbeatConfig;
+
+use crate::envelope::Envelope;
+
+/// Everything the slave core needs to know that is not a message.
+#[derive(Debug, Clone)]
+pub struct SlaveConfig {
+    /// This ambulance's name (its certificate's common name), sent in `HelloAck`.
+    pub ambulance_id: String,
+    /// Software version string sent in `HelloAck`.
+    pub software_version: String,
+    /// Protocol version this side speaks; [`PROTOCOL_VERSION`] except in tests.
+    pub protocol_version: u16,
+    /// Heartbeat interval and peer timeout.
+    pub heartbeat: HeartbeatConfig,
+    /// How long a new connection may take to send its `Hello`.
+    pub handshake_timeout: Duration,
+    /// The longest an approval may stay valid; longer ones are refused.
+    pub max_approval_validity: Duration,
+    /// How often `Status` is sent even when nothing changed.
+    pub status_interval: Duration,
+    /// The plan envelope.
+    pub envelope: Envelope,
+}
+
+impl Default for SlaveConfig {
+    fn default() -> Self {
+        SlaveConfig {
+            ambulance_id: "ambulance-1".into(),
+            software_version: format!("teleecho-slave {}", env!("CARGO_PKG_VERSION")),
+            protocol_version: PROTOCOL_VERSION,
+            heartbeat: HeartbeatConfig::default(),
+            handshake_timeout: Duration::from_secs(2),
+            max_approval_validity: Duration::from_secs(30),
+            status_interval: Duration::from_secs(1),
+            envelope: Envelope::default(),
+        }
+    }
+}

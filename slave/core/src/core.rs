@@ -1,0 +1,469 @@
+//! [`SlaveCore`]: every control session of one ambulance, driven by messages and time.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::time::Instant;
+
+use teleecho_protocol::link::{HeartbeatMonitor, LinkEvent};
+use teleecho_protocol::{
+    Ack, Command, DecodeError, Fault, FaultCode, Hello, HelloAck, HelloReject, Message, Nack,
+    RejectReason, Role, SessionNonce, Status,
+};
+use teleecho_protocol::validate::truncate_text;
+use tracing::{info, warn};
+
+use crate::config::SlaveConfig;
+use crate::exec::ExecRequest;
+use crate::gate::CommandGate;
+use crate::supervisor::Supervisor;
+
+/// The shell's handle for one connection. Chosen by the shell, unique while it lives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct SessionId(pub u64);
+
+/// Who is on the other end, from its verified certificate (never from what it says).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PeerIdentity {
+    /// The role its certificate's subject grants.
+    pub role: Role,
+    /// Its certificate's common name (e.g. `console-dr-smith`).
+    pub name: String,
+}
+
+/// What the shell must do on the core's behalf.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outgoing {
+    /// Send `message` on the session's control stream.
+    Send {
+        /// To whom.
+        session: SessionId,
+        /// What.
+        message: Message,
+    },
+    /// Close the session's connection with an application close code.
+    Close {
+        /// Which.
+        session: SessionId,
+        /// Why, as a wire code.
+        code: teleecho_protocol::CloseCode,
+        /// Why, for the peer's error message.
+        reason: String,
+    },
+}
+
+#[derive(Debug)]
+enum Phase {
+    AwaitingHello { deadline: Instant },
+    Established { heartbeat: HeartbeatMonitor, gate: CommandGate },
+    Closing,
+}
+
+#[derive(Debug)]
+struct Session {
+    peer: PeerIdentity,
+    nonce: SessionNonce,
+    phase: Phase,
+}
+
+/// All control sessions of one ambulance and the supervisor behind them.
+///
+/// Inputs: [`SlaveCore::open_session`], [`SlaveCore::handle_message`],
+/// [`SlaveCore::handle_decode_error`], [`SlaveCore::session_closed`],
+/// [`SlaveCore::handle_timeout`]. Outputs: [`SlaveCore::poll_outgoing`] for the network,
+/// [`SlaveCore::poll_exec`] for the robot loop, [`SlaveCore::poll_timeout`] for when to call
+/// back. At most one console is in command; observers watch.
+#[derive(Debug)]
+pub struct SlaveCore {
+    config: SlaveConfig,
+    epoch: Instant,
+    sessions: BTreeMap<SessionId, Session>,
+    commander: Option<SessionId>,
+    supervisor: Supervisor,
+    outbox: VecDeque<Outgoing>,
+    exec: VecDeque<ExecRequest>,
+    next_status_at: Instant,
+}
+
+impl SlaveCore {
+    /// A core with no sessions. `epoch` is the zero of this ambulance's link clock, which
+    /// heartbeats, telemetry and approval expiries are expressed in.
+    pub fn new(config: SlaveConfig, epoch: Instant) -> SlaveCore {
+        let supervisor = Supervisor::new(config.envelope.clone(), config.max_approval_validity);
+        SlaveCore {
+            next_status_at: epoch + config.status_interval,
+            config,
+            epoch,
+            sessions: BTreeMap::new(),
+            commander: None,
+            supervisor,
+            outbox: VecDeque::new(),
+            exec: VecDeque::new(),
+        }
+    }
+
+    /// The link clock at `now`, microseconds since the epoch.
+    pub fn link_time_us(&self, now: Instant) -> u64 {
+        u64::try_from(now.saturating_duration_since(self.epoch).as_micros()).unwrap_or(u64::MAX)
+    }
+
+    /// The supervisor (for status and tests).
+    pub fn supervisor(&self) -> &Supervisor {
+        &self.supervisor
+    }
+
+    /// A new connection whose certificate verified as `peer`. `nonce` must be fresh random.
+    pub fn open_session(
+        &mut self,
+        now: Instant,
+        id: SessionId,
+        peer: PeerIdentity,
+        nonce: SessionNonce,
+    ) {
+        info!(session = id.0, peer = %peer.name, role = %peer.role, "connection opened");
+        let deadline = now + self.config.handshake_timeout;
+        self.sessions.insert(
+            id,
+            Session {
+                peer,
+                nonce,
+                phase: Phase::AwaitingHello { deadline },
+            },
+        );
+    }
+
+    /// A message arrived on a session's control stream.
+    pub fn handle_message(&mut self, now: Instant, id: SessionId, message: Message) {
+        let Some(session) = self.sessions.get_mut(&id) else {
+            return;
+        };
+        match (&mut session.phase, message) {
+            (Phase::Closing, _) => {}
+            (Phase::AwaitingHello { .. }, Message::Hello(hello)) => self.on_hello(now, id, hello),
+            (Phase::AwaitingHello { .. }, other) => self.reject(
+                id,
+                RejectReason::ExpectedHello,
+                format!("the first message must be hello, got {}", other.kind()),
+                teleecho_protocol::CloseCode::ProtocolViolation,
+            ),
+            (Phase::Established { heartbeat, .. }, Message::Heartbeat(beat)) => {
+                match heartbeat.on_heartbeat(now, &beat) {
+                    Ok(Some(LinkEvent::PeerRecovered)) => self.on_peer_recovered(now, id),
+                    Ok(_) => {}
+                    Err(stale) => warn!(session = id.0, %stale, "ignored heartbeat"),
+                }
+            }
+            (Phase::Established { .. }, Message::Command(command)) => {
+                self.on_command(now, id, command);
+            }
+            (Phase::Established { .. }, other) => self.close(
+                id,
+                teleecho_protocol::CloseCode::ProtocolViolation,
+                format!("a console may not send {}", other.kind()),
+            ),
+        }
+    }
+
+    /// Bytes from a session did not decode: its stream is out of step, so it is closed.
+    pub fn handle_decode_error(&mut self, _now: Instant, id: SessionId, error: &DecodeError) {
+        warn!(session = id.0, %error, "undecodable frame; closing");
+        self.close(
+            id,
+            teleecho_protocol::CloseCode::ProtocolViolation,
+            format!("undecodable frame: {error}"),
+        );
+    }
+
+    /// The connection is gone (closed by either side, or timed out in transport).
+    pub fn session_closed(&mut self, _now: Instant, id: SessionId) {
+        if self.sessions.remove(&id).is_some() {
+            info!(session = id.0, "connection closed");
+        }
+        self.release_command(id);
+    }
+
+    /// Sends due heartbeats and status, expires handshakes, detects lost peers.
+    pub fn handle_timeout(&mut self, now: Instant) {
+        let ids: Vec<SessionId> = self.sessions.keys().copied().collect();
+        for id in ids {
+            let mut lost = None;
+            let mut expired = false;
+            if let Some(session) = self.sessions.get_mut(&id) {
+                match &mut session.phase {
+                    Phase::AwaitingHello { deadline } => expired = now >= *deadline,
+                    Phase::Established { heartbeat, .. } => {
+                        lost = heartbeat.handle_timeout(now);
+                        if let Some(beat) = heartbeat.poll_heartbeat(now) {
+                            self.outbox.push_back(Outgoing::Send {
+                                session: id,
+                                message: Message::Heartbeat(beat),
+                            });
+                        }
+                    }
+                    Phase::Closing => {}
+                }
+            }
+            if expired {
+                self.close(
+                    id,
+                    teleecho_protocol::CloseCode::HandshakeTimeout,
+                    "no hello in time".into(),
+                );
+            }
+            if let Some(LinkEvent::PeerLost { silent_for }) = lost {
+                self.on_peer_lost(now, id, silent_for);
+            }
+        }
+        if now >= self.next_status_at {
+            self.broadcast_status(now);
+        }
+    }
+
+    /// When to call [`SlaveCore::handle_timeout`] next.
+    pub fn poll_timeout(&self) -> Instant {
+        self.sessions
+            .values()
+            .filter_map(|s| match &s.phase {
+                Phase::AwaitingHello { deadline } => Some(*deadline),
+                Phase::Established { heartbeat, .. } => Some(heartbeat.poll_timeout()),
+                Phase::Closing => None,
+            })
+            .fold(self.next_status_at, Instant::min)
+    }
+
+    /// The next thing to send or close.
+    pub fn poll_outgoing(&mut self) -> Option<Outgoing> {
+        self.outbox.pop_front()
+    }
+
+    /// The next request for the robot loop.
+    pub fn poll_exec(&mut self) -> Option<ExecRequest> {
+        self.exec.pop_front()
+    }
+
+    /// Sends a telemetry message (robot state, wrench, fault) to every established session.
+    pub fn broadcast(&mut self, message: &Message) {
+        let established: Vec<SessionId> = self
+            .sessions
+            .iter()
+            .filter(|(_, s)| matches!(s.phase, Phase::Established { .. }))
+            .map(|(id, _)| *id)
+            .collect();
+        for session in established {
+            self.outbox.push_back(Outgoing::Send {
+                session,
+                message: message.clone(),
+            });
+        }
+    }
+
+    /// The status every session sees.
+    pub fn status(&self, now: Instant) -> Status {
+        Status {
+            at_us: self.link_time_us(now),
+            mode: self.supervisor.mode(),
+            estop_latched: self.supervisor.estop_latched(),
+            awaiting_approval: self.supervisor.awaiting_approval(),
+            active_plan: self.supervisor.active_plan(),
+            console: self
+                .commander
+                .and_then(|id| self.sessions.get(&id))
+                .map(|s| s.peer.name.clone()),
+        }
+    }
+
+    fn on_hello(&mut self, now: Instant, id: SessionId, hello: Hello) {
+        let Some((peer, nonce)) = self.sessions.get(&id).map(|s| (s.peer.clone(), s.nonce)) else {
+            return;
+        };
+        if hello.protocol_version != self.config.protocol_version {
+            let reason = RejectReason::VersionMismatch {
+                ambulance: self.config.protocol_version,
+                console: hello.protocol_version,
+            };
+            let detail = format!(
+                "this ambulance speaks protocol {} but the console speaks {}: update the older side",
+                self.config.protocol_version, hello.protocol_version
+            );
+            return self.reject(id, reason, detail, teleecho_protocol::CloseCode::VersionMismatch);
+        }
+        if hello.role != peer.role || peer.role == Role::Ambulance {
+            let reason = RejectReason::RoleMismatch {
+                claimed: hello.role,
+                certified: peer.role,
+            };
+            let detail = format!(
+                "the certificate of {} grants the {} role, the hello claimed {}",
+                peer.name, peer.role, hello.role
+            );
+            return self.reject(id, reason, detail, teleecho_protocol::CloseCode::Refused);
+        }
+        if peer.role == Role::Console && !self.take_command(id, &peer) {
+            let holder = self.status(now).console.unwrap_or_default();
+            let detail = format!("{holder} already commands this ambulance; connect as an observer");
+            return self.reject(
+                id,
+                RejectReason::Busy { holder },
+                detail,
+                teleecho_protocol::CloseCode::Refused,
+            );
+        }
+        let heartbeat = HeartbeatMonitor::new(self.config.heartbeat, self.epoch, now);
+        let ack = HelloAck {
+            protocol_version: self.config.protocol_version,
+            software_version: self.config.software_version.clone(),
+            ambulance_id: self.config.ambulance_id.clone(),
+            granted_role: peer.role,
+            session_nonce: nonce,
+            heartbeat_interval_ms: millis(self.config.heartbeat.interval),
+            peer_timeout_ms: millis(self.config.heartbeat.peer_timeout),
+        };
+        if let Some(session) = self.sessions.get_mut(&id) {
+            session.phase = Phase::Established {
+                heartbeat,
+                gate: CommandGate::new(peer.role, nonce),
+            };
+        }
+        info!(session = id.0, peer = %peer.name, role = %peer.role, software = %hello.software_version, "session established");
+        self.send(id, Message::HelloAck(ack));
+        let status = self.status(now);
+        self.send(id, Message::Status(status));
+        self.handle_timeout(now);
+    }
+
+    /// Gives command to console session `id` if no live console holds it. A console whose
+    /// link is lost is replaced by a new session with the same certificate identity, so an
+    /// operator can reconnect before the old connection times out.
+    fn take_command(&mut self, id: SessionId, peer: &PeerIdentity) -> bool {
+        if let Some(holder) = self.commander {
+            let replaceable = self.sessions.get(&holder).is_none_or(|s| {
+                s.peer.name == peer.name
+                    && matches!(&s.phase, Phase::Established { heartbeat, .. } if heartbeat.is_peer_lost())
+            });
+            if !replaceable {
+                return false;
+            }
+            self.close(
+                holder,
+                teleecho_protocol::CloseCode::Refused,
+                "superseded by a new session of the same console".into(),
+            );
+        }
+        self.commander = Some(id);
+        self.supervisor.on_console_attached();
+        true
+    }
+
+    fn on_command(&mut self, now: Instant, id: SessionId, command: Command) {
+        let Some(Session {
+            peer,
+            phase: Phase::Established { gate, .. },
+            ..
+        }) = self.sessions.get_mut(&id)
+        else {
+            return;
+        };
+        let seq = command.seq;
+        let what = command.body.name();
+        let answer = gate.admit(&command).and_then(|()| {
+            let now_us = u64::try_from(now.saturating_duration_since(self.epoch).as_micros())
+                .unwrap_or(u64::MAX);
+            self.supervisor
+                .handle(now_us, &peer.name, command.body, &mut self.exec)
+        });
+        match answer {
+            Ok(()) => {
+                info!(session = id.0, seq, command = what, "command accepted");
+                self.send(id, Message::Ack(Ack { command_seq: seq }));
+                self.broadcast_status(now);
+            }
+            Err(reason) => {
+                warn!(session = id.0, seq, command = what, %reason, "command refused");
+                self.send(
+                    id,
+                    Message::Nack(Nack {
+                        command_seq: seq,
+                        reason,
+                    }),
+                );
+            }
+        }
+    }
+
+    fn on_peer_lost(&mut self, now: Instant, id: SessionId, silent_for: std::time::Duration) {
+        warn!(session = id.0, silent_ms = silent_for.as_millis(), "peer lost");
+        if self.commander == Some(id) {
+            self.supervisor.on_link_lost(&mut self.exec);
+            let fault = Fault {
+                at_us: self.link_time_us(now),
+                code: FaultCode::LinkLost,
+                detail: format!(
+                    "console silent for {} ms: robot holds or retracts; a fresh approval is needed",
+                    silent_for.as_millis()
+                ),
+            };
+            self.broadcast(&Message::Fault(fault));
+            self.broadcast_status(now);
+        }
+    }
+
+    fn on_peer_recovered(&mut self, now: Instant, id: SessionId) {
+        info!(session = id.0, "peer recovered");
+        if self.commander == Some(id) {
+            self.supervisor.on_link_restored(&mut self.exec);
+            self.broadcast_status(now);
+        }
+    }
+
+    fn release_command(&mut self, id: SessionId) {
+        if self.commander == Some(id) {
+            self.commander = None;
+            self.supervisor.on_link_lost(&mut self.exec);
+        }
+    }
+
+    fn reject(
+        &mut self,
+        id: SessionId,
+        reason: RejectReason,
+        detail: String,
+        code: teleecho_protocol::CloseCode,
+    ) {
+        warn!(session = id.0, ?reason, %detail, "handshake refused");
+        self.send(
+            id,
+            Message::HelloReject(HelloReject {
+                reason,
+                detail: truncate_text(&detail),
+            }),
+        );
+        self.close(id, code, detail);
+    }
+
+    fn close(&mut self, id: SessionId, code: teleecho_protocol::CloseCode, reason: String) {
+        if let Some(session) = self.sessions.get_mut(&id) {
+            if matches!(session.phase, Phase::Closing) {
+                return;
+            }
+            session.phase = Phase::Closing;
+            self.outbox.push_back(Outgoing::Close {
+                session: id,
+                code,
+                reason,
+            });
+        }
+        self.release_command(id);
+    }
+
+    fn send(&mut self, session: SessionId, message: Message) {
+        self.outbox.push_back(Outgoing::Send { session, message });
+    }
+
+    fn broadcast_status(&mut self, now: Instant) {
+        self.next_status_at = now + self.config.status_interval;
+        let status = self.status(now);
+        self.broadcast(&Message::Status(status));
+    }
+}
+
+fn millis(duration: std::time::Duration) -> u32 {
+    u32::try_from(duration.as_millis()).unwrap_or(u32::MAX)
+}
