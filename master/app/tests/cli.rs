@@ -1,0 +1,187 @@
+//! The `teleecho-master` command line, as scripts use it: certificates, loopback, a real
+//! two-process session with `teleecho-slave`, and actionable refusals.
+
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+fn master() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_teleecho-master"))
+}
+
+/// `teleecho-slave` sits next to this package's binary: `cargo test --workspace` builds
+/// every package's binaries before any test runs.
+fn slave_binary() -> PathBuf {
+    let path = Path::new(env!("CARGO_BIN_EXE_teleecho-master")).with_file_name("teleecho-slave");
+    assert!(path.exists(), "build with `cargo test --workspace` so {path:?} exists");
+    path
+}
+
+fn make_certs(dir: &Path) {
+    let output = master()
+        .args(["certs", "--out"])
+        .arg(dir)
+        .output()
+        .expect("runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+}
+
+/// A UDP port nothing listens on right now.
+fn free_port() -> u16 {
+    UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("bind")
+        .port()
+}
+
+struct KillOnDrop(Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn certs_writes_a_fleet_and_refuses_to_overwrite_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    make_certs(dir.path());
+    for file in [
+        "ca.crt",
+        "ca.key",
+        "ambulance.crt",
+        "ambulance.key",
+        "console.crt",
+        "console.key",
+        "observer.crt",
+        "observer.key",
+    ] {
+        assert!(dir.path().join(file).exists(), "{file} missing");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(dir.path().join("console.key"))
+            .expect("meta")
+            .permissions()
+            .mode();
+        assert_eq!(mode & 0o077, 0, "keys are private");
+    }
+    let again = master()
+        .args(["certs", "--out"])
+        .arg(dir.path())
+        .output()
+        .expect("runs");
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+}
+
+#[test]
+fn loopback_headless_runs_the_session_and_exits_zero() {
+    let output = master()
+        .args(["--loopback", "--headless", "--seconds", "2"])
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
+    assert!(stdout.contains("accepted for execution"), "{stdout}");
+    let status_lines: Vec<&str> = stdout.lines().filter(|l| l.starts_with("t=")).collect();
+    assert_eq!(status_lines.len(), 2, "{stdout}");
+    for line in status_lines {
+        for field in ["rtt=", "heartbeat_age=", "peer_role=ambulance", "link=ok"] {
+            assert!(line.contains(field), "{line}");
+        }
+    }
+    assert!(stdout.contains("session healthy for 2 s"));
+}
+
+#[test]
+fn two_processes_with_real_certificates() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    make_certs(dir.path());
+    let port = free_port();
+    let listen = format!("127.0.0.1:{port}");
+    let _slave = KillOnDrop(
+        Command::new(slave_binary())
+            .args(["--sim", "--listen", &listen, "--certs"])
+            .arg(dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("slave starts"),
+    );
+    // QUIC retransmits its first packet until the slave is up: no sleep needed.
+    let output = master()
+        .args(["--connect", &listen, "--certs"])
+        .arg(dir.path())
+        .args(["--headless", "--seconds", "2"])
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
+    assert!(stdout.contains("connected to ambulance-1"), "{stdout}");
+    assert!(stdout.contains("our_role=console"), "{stdout}");
+
+    // The observer identity from the same directory is granted the observer role.
+    let output = master()
+        .args(["--connect", &listen, "--certs"])
+        .arg(dir.path())
+        .args(["--identity", "observer", "--headless", "--seconds", "1"])
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}");
+    assert!(stdout.contains("our_role=observer"), "{stdout}");
+}
+
+#[test]
+fn an_unreachable_ambulance_is_an_actionable_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    make_certs(dir.path());
+    let output = master()
+        .args(["--connect", &format!("127.0.0.1:{}", free_port()), "--certs"])
+        .arg(dir.path())
+        .args(["--headless", "--seconds", "1", "--connect-timeout-s", "1"])
+        .output()
+        .expect("runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("no answer from 127.0.0.1"), "{stderr}");
+    assert!(stderr.contains("teleecho-slave is running"), "{stderr}");
+}
+
+#[test]
+fn a_certificate_from_another_fleet_is_an_actionable_error() {
+    let ours = tempfile::tempdir().expect("tempdir");
+    let theirs = tempfile::tempdir().expect("tempdir");
+    make_certs(ours.path());
+    make_certs(theirs.path());
+    // Trust our CA for the server, but present the other fleet's console certificate.
+    let mixed = tempfile::tempdir().expect("tempdir");
+    std::fs::copy(ours.path().join("ca.crt"), mixed.path().join("ca.crt")).expect("copy");
+    for file in ["console.crt", "console.key"] {
+        std::fs::copy(theirs.path().join(file), mixed.path().join(file)).expect("copy");
+    }
+    let port = free_port();
+    let listen = format!("127.0.0.1:{port}");
+    let _slave = KillOnDrop(
+        Command::new(slave_binary())
+            .args(["--sim", "--listen", &listen, "--certs"])
+            .arg(ours.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("slave starts"),
+    );
+    let output = master()
+        .args(["--connect", &listen, "--certs"])
+        .arg(mixed.path())
+        .args(["--headless", "--seconds", "1"])
+        .output()
+        .expect("runs");
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("certificate refused"), "{stderr}");
+    assert!(stderr.contains("signed by this fleet's CA"), "{stderr}");
+}

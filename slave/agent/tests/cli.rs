@@ -1,0 +1,50 @@
+//! The `teleecho-slave` command line: flags and refusals.
+
+use std::process::Command;
+
+fn slave() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_teleecho-slave"))
+}
+
+#[test]
+fn help_explains_every_interface_flag() {
+    let output = slave().arg("--help").output().expect("runs");
+    assert!(output.status.success());
+    let help = String::from_utf8_lossy(&output.stdout);
+    for flag in ["--sim", "--listen", "--certs", "--zenoh-listen", "--zenoh-connect", "--config"] {
+        assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
+    }
+}
+
+#[test]
+fn refuses_to_run_without_sim_or_certificates() {
+    let output = slave()
+        .args(["--listen", "127.0.0.1:0", "--certs", "/nonexistent"])
+        .output()
+        .expect("runs");
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--sim"));
+
+    let output = slave()
+        .args(["--sim", "--listen", "127.0.0.1:0", "--certs", "/nonexistent"])
+        .output()
+        .expect("runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("/nonexistent/ca.crt"), "{stderr}");
+}
+
+#[test]
+fn a_malformed_config_file_is_a_clear_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("slave.toml");
+    std::fs::write(&path, "listen = 42\n").expect("write");
+    let output = slave()
+        .args(["--sim", "--config"])
+        .arg(&path)
+        .output()
+        .expect("runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("invalid config file"), "{stderr}");
+}
