@@ -1,6 +1,10 @@
 //! The checks behind each fuzz target, as plain functions so the corpus test and the
 //! fuzzers run the same code. Each panics only if a decoder broke its contract.
-#![allow(clippy::panic, clippy::expect_used, reason = "a fuzz check reports by panicking")]
+#![allow(
+    clippy::panic,
+    clippy::expect_used,
+    reason = "a fuzz check reports by panicking"
+)]
 
 use arbitrary::{Arbitrary, Unstructured};
 use teleecho_protocol::{FrameDecoder, Message, Validate, decode_frame, encode_frame};
@@ -46,7 +50,10 @@ pub fn stream_decoder_check(data: &[u8]) {
             Err(error) => break error,
         }
     };
-    assert_eq!(streamed, oneshot, "streaming and one-shot decoding disagree");
+    assert_eq!(
+        streamed, oneshot,
+        "streaming and one-shot decoding disagree"
+    );
     match stream_error {
         // The streaming decoder stops on the same error one-shot decoding reports.
         Some(error) => assert_eq!(error, oneshot_error),
@@ -65,6 +72,9 @@ pub fn roundtrip_check(data: &[u8]) {
     };
     match encode_frame(&message) {
         Ok(frame) => assert_eq!(decode_frame(&frame).expect("own frame").0, message),
-        Err(_) => assert!(message.validate().is_err(), "a valid message failed to encode"),
+        Err(_) => assert!(
+            message.validate().is_err(),
+            "a valid message failed to encode"
+        ),
     }
 }

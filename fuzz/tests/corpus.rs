@@ -1,6 +1,12 @@
 //! Builds the fuzz targets (cargo builds a package's binaries for its integration tests)
 //! and runs each over the committed hostile corpus: libFuzzer executes every file given
 //! on its command line once and fails on a crash.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -30,7 +36,10 @@ fn run_target(binary: &str) {
     );
     let log = String::from_utf8_lossy(&output.stderr);
     assert!(
-        log.contains(&format!("Executed {}", files.last().expect("files").display())),
+        log.contains(&format!(
+            "Executed {}",
+            files.last().expect("files").display()
+        )),
         "{binary} did not run the whole corpus: {log}"
     );
 }

@@ -55,13 +55,19 @@ fn main() {
     let ack = encode_frame(&Message::Ack(Ack { command_seq: 3 })).expect("valid");
     let mut cases: Vec<(&str, Vec<u8>)> = vec![
         ("truncated__empty", vec![]),
-        ("truncated__half_header", vec![MAGIC[0], MAGIC[1], WIRE_VERSION]),
+        (
+            "truncated__half_header",
+            vec![MAGIC[0], MAGIC[1], WIRE_VERSION],
+        ),
         ("truncated__payload_short", {
             let mut f = header(100);
             f.extend_from_slice(&[3; 10]);
             f
         }),
-        ("bad_magic__http_request", b"GET / HTTP/1.1\r\nHost: x\r\n\r\n".to_vec()),
+        (
+            "bad_magic__http_request",
+            b"GET / HTTP/1.1\r\nHost: x\r\n\r\n".to_vec(),
+        ),
         ("bad_magic__zeros", vec![0; 32]),
         ("unsupported_version__v2", {
             let mut f = unchecked(&heartbeat);
@@ -105,7 +111,12 @@ fn main() {
             raw_frame(&[0, 1, 1, 0x80, 0x80, 0x80, 0x80, 0x80, 0x01, b'x'])
         }),
         ("malformed__bad_utf8", raw_frame(&[0, 1, 1, 2, 0xff, 0xfe])),
-        ("malformed__overlong_varint", raw_frame(&[5, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x01])),
+        (
+            "malformed__overlong_varint",
+            raw_frame(&[
+                5, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x01,
+            ]),
+        ),
         ("malformed__bad_bool", {
             // Status: at_us 1, mode Idle, estop_latched = 2.
             raw_frame(&[9, 1, 0, 2, 0, 0, 0])

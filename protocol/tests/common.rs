@@ -1,4 +1,10 @@
 //! Helpers shared by the protocol's integration tests.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 #![allow(dead_code, missing_docs)]
 
 use arbitrary::{Arbitrary, Unstructured};

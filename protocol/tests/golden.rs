@@ -1,4 +1,10 @@
 //! Pins the wire format: these bytes must not change without a new wire version.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 use teleecho_protocol::{
     Ack, Command, CommandBody, Heartbeat, HeartbeatEcho, Message, SessionNonce, decode_frame,
@@ -23,7 +29,10 @@ fn heartbeat_layout() {
     let frame = encode_frame(&message).expect("encodes");
     // magic "TE", version 1, flags 0, length 8 (LE u32); then tag 3, seq 1,
     // 300 as a varint (ac 02), Some (01), echo seq 2, sent_at 3, held 4.
-    assert_eq!(hex(&frame), "5445010008000000".to_owned() + "0301ac0201020304");
+    assert_eq!(
+        hex(&frame),
+        "5445010008000000".to_owned() + "0301ac0201020304"
+    );
     assert_eq!(decode_frame(&frame).expect("decodes").0, message);
 }
 

@@ -1,5 +1,11 @@
 //! Hostile input: 10,000+ random, truncated and mutated frames, and the committed corpus.
 //! Every one must decode to a typed error (or, for a mutation, a valid message), never panic.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 mod common;
 
@@ -49,9 +55,8 @@ fn random_bytes_are_refused() {
         if i % 2 == 0 && len >= HEADER_LEN {
             // Half get a plausible header so the payload decoder sees the garbage.
             let payload_len = u32::try_from(len - HEADER_LEN).expect("small");
-            bytes[..HEADER_LEN].copy_from_slice(
-                &teleecho_protocol::FrameHeader { payload_len }.to_bytes(),
-            );
+            bytes[..HEADER_LEN]
+                .copy_from_slice(&teleecho_protocol::FrameHeader { payload_len }.to_bytes());
         }
         if !assert_sound(decode_frame(bytes)) {
             errors += 1;
@@ -59,7 +64,10 @@ fn random_bytes_are_refused() {
         // The streaming decoder must agree that garbage is garbage, without panicking.
         let _ = FrameDecoder::new().push(bytes);
     }
-    assert!(errors > 3_900, "random bytes decoded too often: {errors} errors");
+    assert!(
+        errors > 3_900,
+        "random bytes decoded too often: {errors} errors"
+    );
 }
 
 #[test]
@@ -101,7 +109,10 @@ fn mutated_frames_decode_to_errors_or_sound_messages() {
             refused += 1;
         }
     }
-    assert!(refused > 1_000 && survived > 100, "refused {refused}, survived {survived}");
+    assert!(
+        refused > 1_000 && survived > 100,
+        "refused {refused}, survived {survived}"
+    );
 }
 
 #[test]
@@ -129,7 +140,10 @@ fn committed_corpus_gives_the_expected_errors() {
         if path.extension().and_then(|e| e.to_str()) != Some("bin") {
             continue;
         }
-        let name = path.file_stem().and_then(|s| s.to_str()).expect("utf-8 name");
+        let name = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .expect("utf-8 name");
         let expected = name.split("__").next().expect("prefix");
         let bytes = std::fs::read(&path).expect("read");
         let got = match decode_frame(&bytes) {

@@ -1,4 +1,10 @@
 //! Random round trips for every message kind, one-shot and through the streaming decoder.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 mod common;
 
@@ -48,9 +54,15 @@ fn every_message_kind_round_trips() {
         "estop_clear",
         "mode_request",
     ] {
-        assert!(bodies.get(body).copied().unwrap_or(0) >= 10, "few {body} commands");
+        assert!(
+            bodies.get(body).copied().unwrap_or(0) >= 10,
+            "few {body} commands"
+        );
     }
-    assert!(refused > 0, "the generator never produced an invalid message");
+    assert!(
+        refused > 0,
+        "the generator never produced an invalid message"
+    );
 }
 
 #[test]
@@ -93,9 +105,18 @@ fn plan_hash_covers_every_field() {
     let hash = teleecho_protocol::PlanHash::of(&plan).expect("hash");
     let mut nudged = plan.clone();
     nudged.contact_force_n += 0.001;
-    assert_ne!(teleecho_protocol::PlanHash::of(&nudged).expect("hash"), hash);
+    assert_ne!(
+        teleecho_protocol::PlanHash::of(&nudged).expect("hash"),
+        hash
+    );
     let mut relabelled = plan.clone();
     relabelled.label.push('x');
-    assert_ne!(teleecho_protocol::PlanHash::of(&relabelled).expect("hash"), hash);
-    assert_eq!(teleecho_protocol::PlanHash::of(&plan.clone()).expect("hash"), hash);
+    assert_ne!(
+        teleecho_protocol::PlanHash::of(&relabelled).expect("hash"),
+        hash
+    );
+    assert_eq!(
+        teleecho_protocol::PlanHash::of(&plan.clone()).expect("hash"),
+        hash
+    );
 }

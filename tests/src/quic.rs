@@ -192,12 +192,20 @@ impl SilentAmbulance {
             Endpoint::server(config, "127.0.0.1:0".parse().expect("addr")).expect("bind");
         let addr = endpoint.local_addr().expect("addr");
         let task = tokio::spawn(async move {
-            let Some(incoming) = endpoint.accept().await else { return };
-            let Ok(connection) = incoming.await else { return };
-            let Ok((send, recv)) = connection.accept_bi().await else { return };
+            let Some(incoming) = endpoint.accept().await else {
+                return;
+            };
+            let Ok(connection) = incoming.await else {
+                return;
+            };
+            let Ok((send, recv)) = connection.accept_bi().await else {
+                return;
+            };
             let mut reader = FrameReader::new(recv);
             let mut writer = FrameWriter::new(send);
-            let Ok(Some(Message::Hello(_))) = reader.next().await else { return };
+            let Ok(Some(Message::Hello(_))) = reader.next().await else {
+                return;
+            };
             let ack = Message::HelloAck(HelloAck {
                 protocol_version: PROTOCOL_VERSION,
                 software_version: "silent".into(),

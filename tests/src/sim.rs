@@ -55,7 +55,7 @@ pub struct SimLink {
 impl SimLink {
     /// A console of role `role` connecting to an ambulance, `latency` each way.
     pub fn new(slave: SlaveConfig, master: MasterConfig, role: Role, latency: Duration) -> SimLink {
-        let start = Instant::now();
+        let start = teleecho_link::clock::now();
         let mut slave_core = SlaveCore::new(slave, start);
         slave_core.open_session(
             start,
@@ -130,7 +130,12 @@ impl SimLink {
         let seen = self.master_events.len();
         let deadline = self.now + limit;
         loop {
-            if let Some(found) = self.master_events.iter().skip(seen).find(|(_, e)| matches(e)) {
+            if let Some(found) = self
+                .master_events
+                .iter()
+                .skip(seen)
+                .find(|(_, e)| matches(e))
+            {
                 return Some(found.clone());
             }
             let next = self.next_due().filter(|t| *t <= deadline)?;
@@ -158,7 +163,10 @@ impl SimLink {
     fn next_due(&self) -> Option<Instant> {
         let slave_side = !self.closed;
         [
-            self.to_slave.front().map(|(t, _)| *t).filter(|_| slave_side),
+            self.to_slave
+                .front()
+                .map(|(t, _)| *t)
+                .filter(|_| slave_side),
             self.to_master.front().map(|(t, _)| *t),
             Some(self.slave.poll_timeout()).filter(|_| slave_side),
             self.master.poll_timeout(),
@@ -229,6 +237,7 @@ impl SimLink {
     }
 
     fn delivers(&mut self) -> bool {
-        !self.cut && !(self.loss > 0.0 && self.rng.random_bool(self.loss))
+        let lost = self.loss > 0.0 && self.rng.random_bool(self.loss);
+        !(self.cut || lost)
     }
 }

@@ -1,4 +1,10 @@
 //! A plan inside the default envelope, shared by the tests.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 #![allow(dead_code)]
 
 use teleecho_protocol::{Plan, PlanId, Pose, Waypoint};

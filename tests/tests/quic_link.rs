@@ -1,5 +1,11 @@
 //! The control link over real QUIC on 127.0.0.1: mutual TLS, roles, replay and nonce checks
 //! through the real agent, dead-peer detection on real sockets. Every await has a deadline.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 mod common_plan;
 
@@ -9,8 +15,8 @@ use teleecho_link::{CertificateAuthority, IdentityRequest, clock};
 use teleecho_master::{Console, ConsoleError};
 use teleecho_master_core::{MasterConfig, MasterEvent};
 use teleecho_protocol::{
-    Approval, CloseCode, Command, CommandBody, Message, NackReason, PlanHash, PlanId,
-    RejectReason, RequestedMode, Role, SessionNonce,
+    Approval, CloseCode, Command, CommandBody, Message, NackReason, PlanHash, PlanId, RejectReason,
+    RequestedMode, Role, SessionNonce,
 };
 use teleecho_slave_core::{ExecRequest, SlaveConfig};
 use teleecho_tests::quic::{DEADLINE, RawConsole, SilentAmbulance, TestFleet, issue};
@@ -21,9 +27,12 @@ async fn connect(fleet: &TestFleet, role: Role) -> Result<Console, ConsoleError>
         role,
         ..MasterConfig::default()
     };
-    tokio::time::timeout(DEADLINE, Console::connect(fleet.console(Some(identity), session)))
-        .await
-        .expect("connect finished in time")
+    tokio::time::timeout(
+        DEADLINE,
+        Console::connect(fleet.console(Some(identity), session)),
+    )
+    .await
+    .expect("connect finished in time")
 }
 
 async fn expect_refused(options: teleecho_master::ConsoleOptions) -> ConsoleError {
@@ -67,7 +76,13 @@ async fn a_missing_client_certificate_is_refused() {
     let error = expect_refused(fleet.console(None, MasterConfig::default())).await;
     // TLS alert 116: certificate_required.
     assert!(
-        matches!(error, ConsoleError::CertificateRefused { alert: Some(116), .. }),
+        matches!(
+            error,
+            ConsoleError::CertificateRefused {
+                alert: Some(116),
+                ..
+            }
+        ),
         "{error:?}"
     );
 }
@@ -80,7 +95,13 @@ async fn a_certificate_from_another_ca_is_refused() {
     let error = expect_refused(fleet.console(Some(identity), MasterConfig::default())).await;
     // TLS alert 48: unknown_ca.
     assert!(
-        matches!(error, ConsoleError::CertificateRefused { alert: Some(48), .. }),
+        matches!(
+            error,
+            ConsoleError::CertificateRefused {
+                alert: Some(48),
+                ..
+            }
+        ),
         "{error:?}"
     );
 }
@@ -102,7 +123,13 @@ async fn an_expired_certificate_is_refused() {
     let error = expect_refused(fleet.console(Some(expired), MasterConfig::default())).await;
     // TLS alert 45: certificate_expired.
     assert!(
-        matches!(error, ConsoleError::CertificateRefused { alert: Some(45), .. }),
+        matches!(
+            error,
+            ConsoleError::CertificateRefused {
+                alert: Some(45),
+                ..
+            }
+        ),
         "{error:?}"
     );
 }
@@ -111,8 +138,13 @@ async fn an_expired_certificate_is_refused() {
 async fn an_observer_may_watch_but_not_command() {
     let fleet = TestFleet::start(SlaveConfig::default());
     let mut exec = fleet.agent.subscribe_exec();
-    let mut observer = connect(&fleet, Role::Observer).await.expect("observers connect");
-    assert_eq!(observer.hello_ack().expect("ack").granted_role, Role::Observer);
+    let mut observer = connect(&fleet, Role::Observer)
+        .await
+        .expect("observers connect");
+    assert_eq!(
+        observer.hello_ack().expect("ack").granted_role,
+        Role::Observer
+    );
     let seq = observer
         .act(|s, _| {
             s.command(CommandBody::ModeRequest(teleecho_protocol::ModeRequest {
@@ -127,10 +159,17 @@ async fn an_observer_may_watch_but_not_command() {
         })
         .await
         .expect("answered");
-    assert_eq!(reason, NackReason::NotPermitted { role: Role::Observer });
+    assert_eq!(
+        reason,
+        NackReason::NotPermitted {
+            role: Role::Observer
+        }
+    );
     // The observer still receives telemetry.
     observer
-        .wait_for("robot state", DEADLINE, |e| matches!(e, MasterEvent::RobotState(_)).then_some(()))
+        .wait_for("robot state", DEADLINE, |e| {
+            matches!(e, MasterEvent::RobotState(_)).then_some(())
+        })
         .await
         .expect("telemetry");
     assert!(exec.try_recv().is_err(), "nothing reached execution");
@@ -184,8 +223,14 @@ async fn replayed_and_foreign_commands_are_refused_and_never_reach_execution() {
     });
     raw.send(&approval).await;
     assert_eq!(raw.wait_for(answer(2)).await, Ok(()));
-    let first = tokio::time::timeout(DEADLINE, exec.recv()).await.expect("in time").expect("exec");
-    assert!(matches!(first, ExecRequest::RunPlan(ref p) if p.hash == hash), "{first:?}");
+    let first = tokio::time::timeout(DEADLINE, exec.recv())
+        .await
+        .expect("in time")
+        .expect("exec");
+    assert!(
+        matches!(first, ExecRequest::RunPlan(ref p) if p.hash == hash),
+        "{first:?}"
+    );
 
     // The very same frame again: refused.
     raw.send(&approval).await;
@@ -211,8 +256,15 @@ async fn replayed_and_foreign_commands_are_refused_and_never_reach_execution() {
     }))
     .await;
     assert_eq!(raw.wait_for(answer(3)).await, Ok(()));
-    let next = tokio::time::timeout(DEADLINE, exec.recv()).await.expect("in time").expect("exec");
-    assert_eq!(next, ExecRequest::Abort, "the replay and the forgery never reached execution");
+    let next = tokio::time::timeout(DEADLINE, exec.recv())
+        .await
+        .expect("in time")
+        .expect("exec");
+    assert_eq!(
+        next,
+        ExecRequest::Abort,
+        "the replay and the forgery never reached execution"
+    );
     fleet.agent.shutdown().await;
 }
 
@@ -235,7 +287,10 @@ async fn the_ambulance_detects_a_silent_console_within_twice_the_timeout() {
     .await;
     let detected = since_ack.elapsed();
     assert!(detected < Duration::from_millis(400), "took {detected:?}");
-    assert!(detected > Duration::from_millis(150), "too early: {detected:?}");
+    assert!(
+        detected > Duration::from_millis(150),
+        "too early: {detected:?}"
+    );
     fleet.agent.shutdown().await;
 }
 
@@ -281,8 +336,14 @@ async fn a_version_mismatch_is_refused_with_advice() {
     let ConsoleError::Rejected(reject) = &error else {
         panic!("{error:?}");
     };
-    assert!(matches!(reject.reason, RejectReason::VersionMismatch { console: 99, .. }));
-    assert!(error.to_string().contains("update the older side"), "{error}");
+    assert!(matches!(
+        reject.reason,
+        RejectReason::VersionMismatch { console: 99, .. }
+    ));
+    assert!(
+        error.to_string().contains("update the older side"),
+        "{error}"
+    );
 }
 
 #[tokio::test]
@@ -309,13 +370,19 @@ async fn hostile_bytes_close_only_that_connection() {
         Role::Observer,
     )
     .await;
-    raw.send_raw(b"TE\x01\x00\x05\x00\x00\x00\xff\xff\xff\xff\xff").await;
+    raw.send_raw(b"TE\x01\x00\x05\x00\x00\x00\xff\xff\xff\xff\xff")
+        .await;
     // The stream ends, then the connection closes with a protocol-violation code.
     while raw.next().await.is_some() {}
-    let reason = tokio::time::timeout(DEADLINE, raw.connection.closed()).await.expect("closed");
+    let reason = tokio::time::timeout(DEADLINE, raw.connection.closed())
+        .await
+        .expect("closed");
     match reason {
         quinn::ConnectionError::ApplicationClosed(close) => {
-            assert_eq!(u64::from(close.error_code), u64::from(CloseCode::ProtocolViolation.code()));
+            assert_eq!(
+                u64::from(close.error_code),
+                u64::from(CloseCode::ProtocolViolation.code())
+            );
         }
         other => panic!("{other:?}"),
     }

@@ -1,5 +1,11 @@
 //! The control session on virtual time: handshake, heartbeats, exact loss detection,
 //! replay and nonce checks, approvals, e-stop, link loss. Fast and the same every run.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 mod common_plan;
 
@@ -80,7 +86,11 @@ fn each_side_detects_a_dead_peer_exactly_at_the_timeout() {
         .run_until_event(LIMIT, |e| matches!(e, MasterEvent::PeerLost { .. }))
         .expect("console notices");
     let last_to_master = link.last_delivery_to_master.expect("deliveries");
-    assert_eq!(lost_at - last_to_master, ms(200), "console: exactly the timeout");
+    assert_eq!(
+        lost_at - last_to_master,
+        ms(200),
+        "console: exactly the timeout"
+    );
 
     link.run_for(ms(300));
     let (slave_lost_at, _) = link
@@ -90,7 +100,11 @@ fn each_side_detects_a_dead_peer_exactly_at_the_timeout() {
         .expect("ambulance notices")
         .clone();
     let last_to_slave = link.last_delivery_to_slave.expect("deliveries");
-    assert_eq!(slave_lost_at - last_to_slave, ms(200), "ambulance: exactly the timeout");
+    assert_eq!(
+        slave_lost_at - last_to_slave,
+        ms(200),
+        "ambulance: exactly the timeout"
+    );
 }
 
 #[test]
@@ -116,7 +130,10 @@ fn a_custom_timeout_is_honoured_exactly() {
     let (lost_at, _) = link
         .run_until_event(LIMIT, |e| matches!(e, MasterEvent::PeerLost { .. }))
         .expect("console notices");
-    assert_eq!(lost_at - link.last_delivery_to_master.expect("deliveries"), ms(75));
+    assert_eq!(
+        lost_at - link.last_delivery_to_master.expect("deliveries"),
+        ms(75)
+    );
 }
 
 #[test]
@@ -128,11 +145,15 @@ fn a_plan_runs_only_after_the_explicit_approval() {
     assert!(
         !link.sent_by_master.iter().any(|(_, m)| matches!(
             m,
-            Message::Command(Command { body: CommandBody::Approval(_), .. })
+            Message::Command(Command {
+                body: CommandBody::Approval(_),
+                ..
+            })
         )),
         "no approval is sent without the operator's act"
     );
-    link.act(|s, now| s.approve(now, PlanId(1), "dr-test")).expect("approve");
+    link.act(|s, now| s.approve(now, PlanId(1), "dr-test"))
+        .expect("approve");
     link.run_for(ms(50));
     let approved: Vec<_> = link
         .exec
@@ -152,7 +173,8 @@ fn a_plan_runs_only_after_the_explicit_approval() {
 fn a_replayed_command_is_refused_and_never_executed() {
     let mut link = SimLink::connected();
     propose_and_hold(&mut link, 1);
-    link.act(|s, now| s.approve(now, PlanId(1), "dr-test")).expect("approve");
+    link.act(|s, now| s.approve(now, PlanId(1), "dr-test"))
+        .expect("approve");
     link.run_for(ms(50));
     assert_eq!(runs(&link), 1);
     let approval = link
@@ -160,7 +182,12 @@ fn a_replayed_command_is_refused_and_never_executed() {
         .iter()
         .rev()
         .find_map(|(_, m)| match m {
-            Message::Command(c @ Command { body: CommandBody::Approval(_), .. }) => Some(c.clone()),
+            Message::Command(
+                c @ Command {
+                    body: CommandBody::Approval(_),
+                    ..
+                },
+            ) => Some(c.clone()),
             _ => None,
         })
         .expect("the approval on the wire");
@@ -175,7 +202,10 @@ fn a_replayed_command_is_refused_and_never_executed() {
     let mut bumped = approval.clone();
     bumped.seq += 100;
     link.inject_to_slave(&Message::Command(bumped.clone()));
-    assert_eq!(raw_nack(&mut link, bumped.seq), NackReason::ApprovalReplayed);
+    assert_eq!(
+        raw_nack(&mut link, bumped.seq),
+        NackReason::ApprovalReplayed
+    );
     assert_eq!(runs(&link), 1, "the replay never reached execution");
 }
 
@@ -231,7 +261,11 @@ fn approvals_must_name_the_held_plan_its_hash_and_a_short_validity() {
         expires_at_us,
     };
     let cases = [
-        (10, approval(1, PlanHash([0; 32]), now_us + 1_000_000), NackReason::HashMismatch),
+        (
+            10,
+            approval(1, PlanHash([0; 32]), now_us + 1_000_000),
+            NackReason::HashMismatch,
+        ),
         (
             11,
             approval(2, hash, now_us + 1_000_000),
@@ -265,7 +299,11 @@ fn a_plan_outside_the_envelope_is_refused_with_the_reason() {
     let (_, event) = link
         .run_until_event(LIMIT, |e| matches!(e, MasterEvent::Nacked { .. }))
         .expect("refused");
-    let MasterEvent::Nacked { reason: NackReason::OutsideEnvelope { detail }, .. } = event else {
+    let MasterEvent::Nacked {
+        reason: NackReason::OutsideEnvelope { detail },
+        ..
+    } = event
+    else {
         panic!("{event:?}");
     };
     assert!(detail.contains("18 N exceeds the 15 N cap"), "{detail}");
@@ -316,7 +354,9 @@ fn a_version_mismatch_is_refused_with_both_versions() {
     let (_, event) = link
         .run_until_event(LIMIT, |e| matches!(e, MasterEvent::Rejected(_)))
         .expect("rejected");
-    let MasterEvent::Rejected(reject) = event else { unreachable!() };
+    let MasterEvent::Rejected(reject) = event else {
+        unreachable!()
+    };
     assert_eq!(
         reject.reason,
         RejectReason::VersionMismatch {
@@ -368,7 +408,11 @@ fn a_silent_connection_is_closed_at_the_handshake_timeout() {
     while let Some(out) = link.slave.poll_outgoing() {
         closes.push(out);
     }
-    assert!(!closes.iter().any(|o| matches!(o, teleecho_slave_core::Outgoing::Close { .. })));
+    assert!(
+        !closes
+            .iter()
+            .any(|o| matches!(o, teleecho_slave_core::Outgoing::Close { .. }))
+    );
     link.slave.handle_timeout(deadline);
     let mut closed = false;
     while let Some(out) = link.slave.poll_outgoing() {
@@ -388,9 +432,16 @@ fn the_estop_latches_until_cleared() {
             }))
         })
         .expect("estop");
-    link.run_until_event(LIMIT, |e| matches!(e, MasterEvent::Acked { seq, .. } if *seq == stop))
-        .expect("acked");
-    assert!(link.exec.iter().any(|(_, r)| matches!(r, ExecRequest::EStop { .. })));
+    link.run_until_event(
+        LIMIT,
+        |e| matches!(e, MasterEvent::Acked { seq, .. } if *seq == stop),
+    )
+    .expect("acked");
+    assert!(
+        link.exec
+            .iter()
+            .any(|(_, r)| matches!(r, ExecRequest::EStop { .. }))
+    );
     // The held plan was voided; new plans are refused while latched.
     link.act(|s, _| s.propose(common_plan::descent(2)))
         .expect("propose");
@@ -404,9 +455,14 @@ fn the_estop_latches_until_cleared() {
             ..
         }
     ));
-    let clear = link.act(|s, _| s.command(CommandBody::EStopClear)).expect("clear");
-    link.run_until_event(LIMIT, |e| matches!(e, MasterEvent::Acked { seq, .. } if *seq == clear))
-        .expect("cleared");
+    let clear = link
+        .act(|s, _| s.command(CommandBody::EStopClear))
+        .expect("clear");
+    link.run_until_event(
+        LIMIT,
+        |e| matches!(e, MasterEvent::Acked { seq, .. } if *seq == clear),
+    )
+    .expect("cleared");
     assert!(!link.slave.supervisor().estop_latched());
     propose_and_hold(&mut link, 3);
     assert_eq!(runs(&link), 0, "clearing the e-stop moves nothing");
@@ -416,7 +472,8 @@ fn the_estop_latches_until_cleared() {
 fn after_link_loss_nothing_moves_without_a_fresh_approval() {
     let mut link = SimLink::connected();
     propose_and_hold(&mut link, 1);
-    link.act(|s, now| s.approve(now, PlanId(1), "dr-test")).expect("approve");
+    link.act(|s, now| s.approve(now, PlanId(1), "dr-test"))
+        .expect("approve");
     link.run_for(ms(50));
     assert_eq!(runs(&link), 1);
     link.cut = true;
@@ -427,7 +484,11 @@ fn after_link_loss_nothing_moves_without_a_fresh_approval() {
     link.run_until_event(LIMIT, |e| matches!(e, MasterEvent::PeerRecovered))
         .expect("recovered");
     link.run_for(ms(100));
-    assert!(link.exec.iter().any(|(_, r)| *r == ExecRequest::LinkRestored));
+    assert!(
+        link.exec
+            .iter()
+            .any(|(_, r)| *r == ExecRequest::LinkRestored)
+    );
     // The old plan is gone from the ambulance: approving it again is refused.
     let now_us = link.slave.link_time_us(link.now);
     let hash = PlanHash::of(&common_plan::descent(1)).expect("hash");
@@ -444,7 +505,8 @@ fn after_link_loss_nothing_moves_without_a_fresh_approval() {
     assert_eq!(nack_for(&mut link, seq), NackReason::ApprovalReplayed);
     // A new plan, freshly approved, runs.
     propose_and_hold(&mut link, 2);
-    link.act(|s, now| s.approve(now, PlanId(2), "dr-test")).expect("approve");
+    link.act(|s, now| s.approve(now, PlanId(2), "dr-test"))
+        .expect("approve");
     link.run_for(ms(50));
     assert_eq!(runs(&link), 2);
 }
@@ -461,6 +523,10 @@ fn random_loss_below_the_timeout_keeps_the_session_alive() {
         .iter()
         .filter(|(_, e)| matches!(e, MasterEvent::PeerLost { .. }))
         .count();
-    let slave_losses = link.exec.iter().filter(|(_, r)| *r == ExecRequest::LinkLost).count();
+    let slave_losses = link
+        .exec
+        .iter()
+        .filter(|(_, r)| *r == ExecRequest::LinkLost)
+        .count();
     assert_eq!((losses, slave_losses), (0, 0));
 }

@@ -146,7 +146,10 @@ fn sample_messages() -> Vec<(&'static str, Message)> {
             }),
         ),
         ("plan_100_waypoints", command(CommandBody::Plan(plan(100)))),
-        ("plan_5000_waypoints", command(CommandBody::Plan(plan(5000)))),
+        (
+            "plan_5000_waypoints",
+            command(CommandBody::Plan(plan(5000))),
+        ),
     ]
 }
 

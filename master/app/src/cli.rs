@@ -186,7 +186,10 @@ impl RunArgs {
         };
         let defaults = MasterConfig::default();
         let heartbeat = HeartbeatConfig {
-            interval: millis(self.heartbeat_ms.or(file.heartbeat_ms), defaults.heartbeat.interval),
+            interval: millis(
+                self.heartbeat_ms.or(file.heartbeat_ms),
+                defaults.heartbeat.interval,
+            ),
             peer_timeout: millis(
                 self.peer_timeout_ms.or(file.peer_timeout_ms),
                 defaults.heartbeat.peer_timeout,
@@ -239,11 +242,15 @@ impl RunArgs {
                 session: session.clone(),
                 link,
                 connect_timeout: Duration::from_secs(
-                    self.connect_timeout_s.or(file.connect_timeout_s).unwrap_or(5),
+                    self.connect_timeout_s
+                        .or(file.connect_timeout_s)
+                        .unwrap_or(5),
                 ),
             })
         } else {
-            bail!("say where to connect: --connect ADDR:PORT, or --loopback for a simulated ambulance");
+            bail!(
+                "say where to connect: --connect ADDR:PORT, or --loopback for a simulated ambulance"
+            );
         };
         let seconds = match (&target, self.seconds) {
             (_, Some(n)) => Some(n),

@@ -142,9 +142,13 @@ impl Console {
     /// Connects, authenticates, and completes the handshake; fails with advice if refused.
     pub async fn connect(options: ConsoleOptions) -> Result<Console, ConsoleError> {
         let bind: SocketAddr = if options.remote.is_ipv6() {
-            "[::]:0".parse().map_err(|_| std::io::Error::other("bind address"))?
+            "[::]:0"
+                .parse()
+                .map_err(|_| std::io::Error::other("bind address"))?
         } else {
-            "0.0.0.0:0".parse().map_err(|_| std::io::Error::other("bind address"))?
+            "0.0.0.0:0"
+                .parse()
+                .map_err(|_| std::io::Error::other("bind address"))?
         };
         let mut endpoint = Endpoint::client(bind)?;
         endpoint.set_default_client_config(client_config(
@@ -275,8 +279,10 @@ impl Console {
 
     /// Ends the session cleanly.
     pub async fn close(self) {
-        self.connection
-            .close(quinn::VarInt::from_u32(CloseCode::Normal.code()), b"console closed");
+        self.connection.close(
+            quinn::VarInt::from_u32(CloseCode::Normal.code()),
+            b"console closed",
+        );
         self.endpoint.wait_idle().await;
     }
 

@@ -76,9 +76,10 @@ fn status_line(
     let Some(link) = console.link() else {
         return format!("t={second}s not connected");
     };
-    let rtt = link
-        .rtt
-        .map_or_else(|| "-".to_owned(), |rtt| format!("{:.2}ms", rtt.as_secs_f64() * 1e3));
+    let rtt = link.rtt.map_or_else(
+        || "-".to_owned(),
+        |rtt| format!("{:.2}ms", rtt.as_secs_f64() * 1e3),
+    );
     format!(
         "t={second}s ambulance={} peer_role=ambulance our_role={} rtt={rtt} heartbeat_age={}ms link={} mode={}",
         link.ambulance_id,

@@ -120,16 +120,25 @@ pub async fn demo_exam(
     let hash = console.act(|session, _| session.propose(plan))?;
     let _ = writeln!(out, "{plan_id} proposed, hash {hash}");
     console
-        .wait_for("the ambulance to hold the plan", STEP, |event| match event {
-            MasterEvent::AwaitingApproval { plan_id: id, .. } if id == plan_id => Some(Ok(())),
-            MasterEvent::Nacked { reason, .. } => Some(Err(reason)),
-            _ => None,
-        })
+        .wait_for(
+            "the ambulance to hold the plan",
+            STEP,
+            |event| match event {
+                MasterEvent::AwaitingApproval { plan_id: id, .. } if id == plan_id => Some(Ok(())),
+                MasterEvent::Nacked { reason, .. } => Some(Err(reason)),
+                _ => None,
+            },
+        )
         .await?
-        .map_err(|reason| crate::ConsoleError::ProtocolViolation(format!("plan refused: {reason}")))?;
+        .map_err(|reason| {
+            crate::ConsoleError::ProtocolViolation(format!("plan refused: {reason}"))
+        })?;
     let _ = writeln!(out, "{plan_id} held by the ambulance, awaiting approval");
     let seq = console.act(|session, now| session.approve(now, plan_id, operator))?;
-    let _ = writeln!(out, "{plan_id} approved by {operator} (auto-approved: headless loopback)");
+    let _ = writeln!(
+        out,
+        "{plan_id} approved by {operator} (auto-approved: headless loopback)"
+    );
     console
         .wait_for("the approval's answer", STEP, |event| match event {
             MasterEvent::Acked { seq: s, .. } if s == seq => Some(Ok(())),

@@ -1,5 +1,9 @@
 //! `teleecho-master`: the sonographer's console. See `teleecho-master --help`.
-#![allow(clippy::print_stdout, clippy::print_stderr, reason = "a CLI reports on stdout/stderr")]
+#![allow(
+    clippy::print_stdout,
+    clippy::print_stderr,
+    reason = "a CLI reports on stdout/stderr"
+)]
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -72,7 +76,11 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     let (options, agent) = match resolved.target {
         Target::Loopback => {
             let lb = loopback::start(SlaveConfig::default(), resolved.session, resolved.link)?;
-            writeln!(out, "loopback: simulated ambulance on {}", lb.agent.local_addr())?;
+            writeln!(
+                out,
+                "loopback: simulated ambulance on {}",
+                lb.agent.local_addr()
+            )?;
             (lb.console, Some(lb.agent))
         }
         Target::Remote(options) => (options, None),

@@ -1,5 +1,11 @@
 //! The `teleecho-master` command line, as scripts use it: certificates, loopback, a real
 //! two-process session with `teleecho-slave`, and actionable refusals.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
@@ -13,7 +19,10 @@ fn master() -> Command {
 /// every package's binaries before any test runs.
 fn slave_binary() -> PathBuf {
     let path = Path::new(env!("CARGO_BIN_EXE_teleecho-master")).with_file_name("teleecho-slave");
-    assert!(path.exists(), "build with `cargo test --workspace` so {path:?} exists");
+    assert!(
+        path.exists(),
+        "build with `cargo test --workspace` so {path:?} exists"
+    );
     path
 }
 
@@ -23,7 +32,11 @@ fn make_certs(dir: &Path) {
         .arg(dir)
         .output()
         .expect("runs");
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
 }
 
 /// A UDP port nothing listens on right now.
@@ -84,7 +97,11 @@ fn loopback_headless_runs_the_session_and_exits_zero() {
         .output()
         .expect("runs");
     let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     assert!(stdout.contains("accepted for execution"), "{stdout}");
     let status_lines: Vec<&str> = stdout.lines().filter(|l| l.starts_with("t=")).collect();
     assert_eq!(status_lines.len(), 2, "{stdout}");
@@ -119,7 +136,11 @@ fn two_processes_with_real_certificates() {
         .output()
         .expect("runs");
     let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     assert!(stdout.contains("connected to ambulance-1"), "{stdout}");
     assert!(stdout.contains("our_role=console"), "{stdout}");
 
@@ -140,7 +161,11 @@ fn an_unreachable_ambulance_is_an_actionable_error() {
     let dir = tempfile::tempdir().expect("tempdir");
     make_certs(dir.path());
     let output = master()
-        .args(["--connect", &format!("127.0.0.1:{}", free_port()), "--certs"])
+        .args([
+            "--connect",
+            &format!("127.0.0.1:{}", free_port()),
+            "--certs",
+        ])
         .arg(dir.path())
         .args(["--headless", "--seconds", "1", "--connect-timeout-s", "1"])
         .output()

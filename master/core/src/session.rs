@@ -5,8 +5,8 @@ use std::time::{Duration, Instant};
 
 use teleecho_protocol::link::{HeartbeatMonitor, LinkEvent};
 use teleecho_protocol::{
-    Approval, Command, CommandBody, EncodeError, Hello, HelloAck, Message, Plan, PlanHash,
-    PlanId, Role, Validate,
+    Approval, Command, CommandBody, EncodeError, Hello, HelloAck, Message, Plan, PlanHash, PlanId,
+    Role, Validate,
 };
 
 use crate::config::MasterConfig;
@@ -40,8 +40,13 @@ pub struct LinkSummary {
 
 #[derive(Debug)]
 enum Phase {
-    AwaitingAck { deadline: Instant },
-    Established { ack: HelloAck, heartbeat: HeartbeatMonitor },
+    AwaitingAck {
+        deadline: Instant,
+    },
+    Established {
+        ack: HelloAck,
+        heartbeat: HeartbeatMonitor,
+    },
     Ended,
 }
 
@@ -139,10 +144,12 @@ impl MasterSession {
             (Phase::Established { .. }, Message::Fault(fault)) => {
                 self.events.push_back(MasterEvent::Fault(fault));
             }
-            (_, other) => self.events.push_back(MasterEvent::ProtocolViolation(format!(
-                "unexpected {} from the ambulance",
-                other.kind()
-            ))),
+            (_, other) => self
+                .events
+                .push_back(MasterEvent::ProtocolViolation(format!(
+                    "unexpected {} from the ambulance",
+                    other.kind()
+                ))),
         }
     }
 
@@ -304,9 +311,10 @@ impl MasterSession {
 
     fn on_ack(&mut self, seq: u64) {
         let Some(in_flight) = self.in_flight.remove(&seq) else {
-            self.events.push_back(MasterEvent::ProtocolViolation(format!(
-                "ack for unknown command {seq}"
-            )));
+            self.events
+                .push_back(MasterEvent::ProtocolViolation(format!(
+                    "ack for unknown command {seq}"
+                )));
             return;
         };
         self.events.push_back(MasterEvent::Acked {

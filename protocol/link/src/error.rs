@@ -84,9 +84,7 @@ pub fn explain_connection_error(error: &ConnectionError) -> String {
             "TLS refused our certificate ({e}): use a console certificate signed by this \
              fleet's CA (teleecho-master certs --out DIR), within its validity dates"
         ),
-        ConnectionError::ConnectionClosed(close)
-            if is_certificate_error(&format!("{close}")) =>
-        {
+        ConnectionError::ConnectionClosed(close) if is_certificate_error(&format!("{close}")) => {
             format!(
                 "the ambulance refused our certificate ({close}): use a console certificate \
                  signed by this fleet's CA (teleecho-master certs --out DIR), within its \
@@ -100,7 +98,14 @@ pub fn explain_connection_error(error: &ConnectionError) -> String {
 
 fn is_certificate_error(text: &str) -> bool {
     let text = text.to_ascii_lowercase();
-    ["certificate", "unknownca", "unknown ca", "expired", "bad cert", "handshake"]
-        .iter()
-        .any(|needle| text.contains(needle))
+    [
+        "certificate",
+        "unknownca",
+        "unknown ca",
+        "expired",
+        "bad cert",
+        "handshake",
+    ]
+    .iter()
+    .any(|needle| text.contains(needle))
 }

@@ -33,7 +33,11 @@ pub fn certified_peer(chain: &[CertificateDer<'_>]) -> Result<CertifiedPeer, Lin
         [unit] => Role::from_name(unit)
             .ok_or_else(|| LinkError::Certificate(format!("unknown role OU={unit}")))?,
         [] => return Err(LinkError::Certificate("subject has no OU role".into())),
-        _ => return Err(LinkError::Certificate("subject has several OU roles".into())),
+        _ => {
+            return Err(LinkError::Certificate(
+                "subject has several OU roles".into(),
+            ));
+        }
     };
     let name = subject
         .iter_common_name()

@@ -227,13 +227,21 @@ fn micros(duration: Duration) -> u64 {
 mod tests {
     use super::*;
 
+    #[allow(
+        clippy::disallowed_methods,
+        reason = "an arbitrary origin for virtual time"
+    )]
+    fn origin() -> Instant {
+        Instant::now()
+    }
+
     fn ms(n: u64) -> Duration {
         Duration::from_millis(n)
     }
 
     #[test]
     fn sends_on_schedule_and_skips_missed_slots() {
-        let t0 = Instant::now();
+        let t0 = origin();
         let mut hb = HeartbeatMonitor::new(HeartbeatConfig::default(), t0, t0);
         assert_eq!(hb.poll_heartbeat(t0).map(|h| h.seq), Some(1));
         assert_eq!(hb.poll_heartbeat(t0 + ms(49)), None);
@@ -246,7 +254,7 @@ mod tests {
 
     #[test]
     fn loss_fires_exactly_at_timeout_once_and_recovers() {
-        let t0 = Instant::now();
+        let t0 = origin();
         let mut hb = HeartbeatMonitor::new(HeartbeatConfig::default(), t0, t0);
         let peer = |seq, at_us| Heartbeat {
             seq,
@@ -277,7 +285,7 @@ mod tests {
 
     #[test]
     fn rtt_subtracts_the_peers_hold_time() {
-        let t0 = Instant::now();
+        let t0 = origin();
         let mut hb = HeartbeatMonitor::new(HeartbeatConfig::default(), t0, t0);
         let ours = hb.poll_heartbeat(t0 + ms(100)).map(|h| h.sent_at_us);
         assert_eq!(ours, Some(100_000));

@@ -126,9 +126,7 @@ impl Validate for Command {
                 validate::text("approval.operator", &approval.operator)
             }
             CommandBody::EStop(estop) => validate::text("estop.reason", &estop.reason),
-            CommandBody::Abort(_) | CommandBody::EStopClear | CommandBody::ModeRequest(_) => {
-                Ok(())
-            }
+            CommandBody::Abort(_) | CommandBody::EStopClear | CommandBody::ModeRequest(_) => Ok(()),
         }
     }
 }

@@ -153,10 +153,15 @@ async fn run_core(
         flush(&mut core, &mut peers, &exec);
     }
     for (_, peer) in peers {
-        peer.connection
-            .close(VarInt::from_u32(CloseCode::Shutdown.code()), b"agent shutting down");
+        peer.connection.close(
+            VarInt::from_u32(CloseCode::Shutdown.code()),
+            b"agent shutting down",
+        );
     }
-    endpoint.close(VarInt::from_u32(CloseCode::Shutdown.code()), b"agent shutting down");
+    endpoint.close(
+        VarInt::from_u32(CloseCode::Shutdown.code()),
+        b"agent shutting down",
+    );
     endpoint.wait_idle().await;
 }
 
@@ -170,7 +175,9 @@ fn flush(
     while let Some(out) = core.poll_outgoing() {
         match out {
             Outgoing::Send { session, message } => {
-                let Some(peer) = peers.get(&session) else { continue };
+                let Some(peer) = peers.get(&session) else {
+                    continue;
+                };
                 if peer.writer.try_send(WriterCommand::Send(message)).is_err() {
                     warn!(session = session.0, "console cannot keep up; closing");
                     peer.connection.close(
@@ -179,11 +186,19 @@ fn flush(
                     );
                 }
             }
-            Outgoing::Close { session, code, reason } => {
+            Outgoing::Close {
+                session,
+                code,
+                reason,
+            } => {
                 if let Some(peer) = peers.get(&session) {
-                    let command = WriterCommand::Close { code, reason: Arc::from(reason.as_str()) };
+                    let command = WriterCommand::Close {
+                        code,
+                        reason: Arc::from(reason.as_str()),
+                    };
                     if peer.writer.try_send(command).is_err() {
-                        peer.connection.close(VarInt::from_u32(code.code()), reason.as_bytes());
+                        peer.connection
+                            .close(VarInt::from_u32(code.code()), reason.as_bytes());
                     }
                 }
             }

@@ -117,10 +117,9 @@ impl SlaveArgs {
             .listen
             .or(file.listen)
             .context("no address to listen on: pass --listen ADDR:PORT")?;
-        let certs = self
-            .certs
-            .or(file.certs)
-            .context("no certificates: pass --certs DIR (teleecho-master certs --out DIR makes one)")?;
+        let certs = self.certs.or(file.certs).context(
+            "no certificates: pass --certs DIR (teleecho-master certs --out DIR makes one)",
+        )?;
         let fleet = FleetFiles::new(&certs);
         let ca = fleet.ca()?;
         let identity = fleet.identity("ambulance")?;
@@ -128,7 +127,10 @@ impl SlaveArgs {
             .with_context(|| format!("{}/ambulance.crt", certs.display()))?;
         let defaults = SlaveConfig::default();
         let heartbeat = HeartbeatConfig {
-            interval: millis(self.heartbeat_ms.or(file.heartbeat_ms), defaults.heartbeat.interval),
+            interval: millis(
+                self.heartbeat_ms.or(file.heartbeat_ms),
+                defaults.heartbeat.interval,
+            ),
             peer_timeout: millis(
                 self.peer_timeout_ms.or(file.peer_timeout_ms),
                 defaults.heartbeat.peer_timeout,
@@ -144,7 +146,9 @@ impl SlaveArgs {
                 .unwrap_or(defaults.envelope.force_cap_n),
             ..defaults.envelope.clone()
         };
-        if !(envelope.force_cap_n > 0.0 && envelope.force_cap_n <= teleecho_slave_core::MAX_FORCE_CAP_N) {
+        if !(envelope.force_cap_n > 0.0
+            && envelope.force_cap_n <= teleecho_slave_core::MAX_FORCE_CAP_N)
+        {
             bail!(
                 "--force-cap-n must be in (0, {}] N",
                 teleecho_slave_core::MAX_FORCE_CAP_N

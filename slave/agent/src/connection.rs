@@ -36,7 +36,10 @@ pub(crate) enum CoreInput {
 pub(crate) enum WriterCommand {
     Send(Message),
     /// Flush what was queued before, then close with this code.
-    Close { code: CloseCode, reason: Arc<str> },
+    Close {
+        code: CloseCode,
+        reason: Arc<str>,
+    },
 }
 
 /// How long a closing writer waits for the peer to take its last frames.
@@ -61,7 +64,10 @@ pub(crate) async fn serve(
         Ok(peer) => peer,
         Err(e) => {
             warn!(%remote, error = %e, "refusing peer");
-            connection.close(VarInt::from_u32(CloseCode::Refused.code()), e.to_string().as_bytes());
+            connection.close(
+                VarInt::from_u32(CloseCode::Refused.code()),
+                e.to_string().as_bytes(),
+            );
             return;
         }
     };
@@ -90,7 +96,11 @@ pub(crate) async fn serve(
     if inputs.send(opened).await.is_err() {
         return;
     }
-    tokio::spawn(write_loop(FrameWriter::new(send), writer_rx, connection.clone()));
+    tokio::spawn(write_loop(
+        FrameWriter::new(send),
+        writer_rx,
+        connection.clone(),
+    ));
     read_loop(FrameReader::new(recv), id, &inputs).await;
     // Wait for the transport to end so the core learns when the peer is really gone.
     let reason = connection.closed().await;

@@ -1,4 +1,10 @@
 //! The `teleecho-slave` command line: flags and refusals.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 use std::process::Command;
 
@@ -11,7 +17,14 @@ fn help_explains_every_interface_flag() {
     let output = slave().arg("--help").output().expect("runs");
     assert!(output.status.success());
     let help = String::from_utf8_lossy(&output.stdout);
-    for flag in ["--sim", "--listen", "--certs", "--zenoh-listen", "--zenoh-connect", "--config"] {
+    for flag in [
+        "--sim",
+        "--listen",
+        "--certs",
+        "--zenoh-listen",
+        "--zenoh-connect",
+        "--config",
+    ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
     }
 }
@@ -26,7 +39,13 @@ fn refuses_to_run_without_sim_or_certificates() {
     assert!(String::from_utf8_lossy(&output.stderr).contains("--sim"));
 
     let output = slave()
-        .args(["--sim", "--listen", "127.0.0.1:0", "--certs", "/nonexistent"])
+        .args([
+            "--sim",
+            "--listen",
+            "127.0.0.1:0",
+            "--certs",
+            "/nonexistent",
+        ])
         .output()
         .expect("runs");
     assert!(!output.status.success());

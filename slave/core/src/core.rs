@@ -4,11 +4,11 @@ use std::collections::{BTreeMap, VecDeque};
 use std::time::Instant;
 
 use teleecho_protocol::link::{HeartbeatMonitor, LinkEvent};
+use teleecho_protocol::validate::truncate_text;
 use teleecho_protocol::{
     Ack, Command, DecodeError, Fault, FaultCode, Hello, HelloAck, HelloReject, Message, Nack,
     RejectReason, Role, SessionNonce, Status,
 };
-use teleecho_protocol::validate::truncate_text;
 use tracing::{info, warn};
 
 use crate::config::SlaveConfig;
@@ -52,8 +52,13 @@ pub enum Outgoing {
 
 #[derive(Debug)]
 enum Phase {
-    AwaitingHello { deadline: Instant },
-    Established { heartbeat: HeartbeatMonitor, gate: CommandGate },
+    AwaitingHello {
+        deadline: Instant,
+    },
+    Established {
+        heartbeat: HeartbeatMonitor,
+        gate: CommandGate,
+    },
     Closing,
 }
 
@@ -283,7 +288,12 @@ impl SlaveCore {
                 "this ambulance speaks protocol {} but the console speaks {}: update the older side",
                 self.config.protocol_version, hello.protocol_version
             );
-            return self.reject(id, reason, detail, teleecho_protocol::CloseCode::VersionMismatch);
+            return self.reject(
+                id,
+                reason,
+                detail,
+                teleecho_protocol::CloseCode::VersionMismatch,
+            );
         }
         if hello.role != peer.role || peer.role == Role::Ambulance {
             let reason = RejectReason::RoleMismatch {
@@ -298,7 +308,8 @@ impl SlaveCore {
         }
         if peer.role == Role::Console && !self.take_command(id, &peer) {
             let holder = self.status(now).console.unwrap_or_default();
-            let detail = format!("{holder} already commands this ambulance; connect as an observer");
+            let detail =
+                format!("{holder} already commands this ambulance; connect as an observer");
             return self.reject(
                 id,
                 RejectReason::Busy { holder },
@@ -389,7 +400,11 @@ impl SlaveCore {
     }
 
     fn on_peer_lost(&mut self, now: Instant, id: SessionId, silent_for: std::time::Duration) {
-        warn!(session = id.0, silent_ms = silent_for.as_millis(), "peer lost");
+        warn!(
+            session = id.0,
+            silent_ms = silent_for.as_millis(),
+            "peer lost"
+        );
         if self.commander == Some(id) {
             self.supervisor.on_link_lost(&mut self.exec);
             let fault = Fault {

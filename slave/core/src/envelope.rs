@@ -56,7 +56,9 @@ pub enum EnvelopeViolation {
         position_m: [f64; 3],
     },
     /// A segment would move faster than allowed.
-    #[error("segment {segment} moves at {speed_m_per_s:.3} m/s, above the {limit_m_per_s} m/s limit")]
+    #[error(
+        "segment {segment} moves at {speed_m_per_s:.3} m/s, above the {limit_m_per_s} m/s limit"
+    )]
     Speed {
         /// Index of the segment's first waypoint.
         segment: usize,
@@ -86,13 +88,17 @@ impl Envelope {
             });
         }
         for (i, waypoint) in plan.waypoints.iter().enumerate() {
-            self.inside(&format!("waypoint {i}"), &waypoint.robot_base_from_probe_tip)?;
+            self.inside(
+                &format!("waypoint {i}"),
+                &waypoint.robot_base_from_probe_tip,
+            )?;
         }
         self.inside("goal", &plan.robot_base_from_goal)?;
         let limit_m_per_s = plan.max_speed_m_per_s.min(self.max_free_speed_m_per_s);
         for (segment, pair) in plan.waypoints.windows(2).enumerate() {
             if let [a, b] = pair {
-                let distance_m = distance(&a.robot_base_from_probe_tip, &b.robot_base_from_probe_tip);
+                let distance_m =
+                    distance(&a.robot_base_from_probe_tip, &b.robot_base_from_probe_tip);
                 let speed_m_per_s = distance_m / (b.time_from_start_s - a.time_from_start_s);
                 // One per cent allows for rounding in the planner's time parameterisation.
                 if speed_m_per_s > limit_m_per_s * 1.01 {
@@ -174,10 +180,16 @@ mod tests {
         let envelope = Envelope::default();
         let mut strong = plan(&[([0.5, 0.0, 0.5], 0.0)]);
         strong.contact_force_n = 16.0;
-        assert!(matches!(envelope.check(&strong), Err(EnvelopeViolation::Force { .. })));
+        assert!(matches!(
+            envelope.check(&strong),
+            Err(EnvelopeViolation::Force { .. })
+        ));
 
         let outside = plan(&[([0.5, 0.0, 0.5], 0.0), ([0.5, 0.0, 1.5], 60.0)]);
-        assert!(matches!(envelope.check(&outside), Err(EnvelopeViolation::Workspace { .. })));
+        assert!(matches!(
+            envelope.check(&outside),
+            Err(EnvelopeViolation::Workspace { .. })
+        ));
 
         // 0.2 m in 1 s is 0.2 m/s, above the plan's own 0.1 m/s.
         let fast = plan(&[([0.5, 0.0, 0.5], 0.0), ([0.5, 0.2, 0.5], 1.0)]);

@@ -1,5 +1,7 @@
 //! A simulated 7-DoF arm at rest at its home pose.
 
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_6};
+
 use teleecho_protocol::{PlanId, Pose, RobotMode, RobotState};
 
 /// A 7-DoF arm (KUKA LBR iiwa 7 R800 layout) that holds its home configuration.
@@ -20,7 +22,7 @@ impl SimArm {
     /// pointing down (probe z axis along the robot's -z: a 180 degree turn about x).
     pub fn new() -> SimArm {
         SimArm {
-            joint_positions_rad: [0.0, 0.5236, 0.0, -1.5708, 0.0, 1.0472, 0.0],
+            joint_positions_rad: [0.0, FRAC_PI_6, 0.0, -FRAC_PI_2, 0.0, FRAC_PI_3, 0.0],
             robot_base_from_probe_tip: Pose {
                 translation_m: [0.5, 0.0, 0.45],
                 rotation_xyzw: [1.0, 0.0, 0.0, 0.0],
