@@ -135,6 +135,20 @@ async fn an_expired_certificate_is_refused() {
 }
 
 #[tokio::test]
+async fn an_ambulance_with_the_wrong_name_is_not_trusted() {
+    let fleet = TestFleet::start(SlaveConfig::default());
+    let mut options = fleet.console(
+        Some(fleet.identity(Role::Console, "console-test")),
+        MasterConfig::default(),
+    );
+    options.ambulance = "ambulance-elsewhere".into();
+    let error = expect_refused(options).await;
+    assert!(matches!(error, ConsoleError::AmbulanceNotTrusted { .. }), "{error:?}");
+    assert!(error.to_string().contains("--ambulance"), "{error}");
+    fleet.agent.shutdown().await;
+}
+
+#[tokio::test]
 async fn an_observer_may_watch_but_not_command() {
     let fleet = TestFleet::start(SlaveConfig::default());
     let mut exec = fleet.agent.subscribe_exec();

@@ -7,14 +7,14 @@
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use quinn::{Connection, ConnectionError, Endpoint};
+use quinn::{Connection, ConnectionError, Endpoint, VarInt};
 use rustls::pki_types::CertificateDer;
 use teleecho_link::{
-    FrameReader, FrameWriter, Identity, LinkError, LinkSettings, client_config, clock,
-    explain_connection_error,
+    FrameReader, FrameWriter, Identity, LinkError, LinkSettings, certified_peer, client_config,
+    clock, explain_connection_error,
 };
 use teleecho_master_core::{LinkSummary, MasterConfig, MasterEvent, MasterSession, SessionError};
-use teleecho_protocol::{CloseCode, HelloAck, HelloReject, Message};
+use teleecho_protocol::{CloseCode, HelloAck, HelloReject, Message, Role};
 use tokio::sync::mpsc;
 
 /// Frames buffered between the driver and each stream task.
@@ -58,6 +58,15 @@ pub enum ConsoleError {
         /// 48 unknown CA, 45 certificate expired, 42 bad certificate).
         alert: Option<u8>,
         /// What happened and what to do.
+        detail: String,
+    },
+    /// We did not accept the ambulance's certificate (wrong name, other fleet, expired),
+    /// or it does not hold the ambulance role.
+    #[error(
+        "the ambulance's certificate is not trusted ({detail}): check that --ambulance names the ambulance as its certificate does and that ca.crt is this fleet's"
+    )]
+    AmbulanceNotTrusted {
+        /// What failed.
         detail: String,
     },
     /// The ambulance refused the session in the handshake.
@@ -108,10 +117,9 @@ impl ConsoleError {
                     };
                 }
             }
-            ConnectionError::TransportError(_) => {
-                return ConsoleError::CertificateRefused {
-                    alert: None,
-                    detail: explain_connection_error(&error),
+            ConnectionError::TransportError(e) => {
+                return ConsoleError::AmbulanceNotTrusted {
+                    detail: e.to_string(),
                 };
             }
             _ => {}
@@ -172,6 +180,23 @@ impl Console {
             }
             Ok(Err(e)) => return Err(ConsoleError::from_connection(e)),
         };
+        let peer = connection
+            .peer_identity()
+            .and_then(|any| any.downcast::<Vec<CertificateDer<'static>>>().ok())
+            .ok_or_else(|| "no certificate".to_owned())
+            .and_then(|chain| certified_peer(&chain).map_err(|e| e.to_string()));
+        match peer {
+            Ok(peer) if peer.role == Role::Ambulance => {}
+            Ok(peer) => {
+                let detail = format!("{} holds the {} role", peer.name, peer.role);
+                connection.close(VarInt::from_u32(CloseCode::Refused.code()), detail.as_bytes());
+                return Err(ConsoleError::AmbulanceNotTrusted { detail });
+            }
+            Err(detail) => {
+                connection.close(VarInt::from_u32(CloseCode::Refused.code()), detail.as_bytes());
+                return Err(ConsoleError::AmbulanceNotTrusted { detail });
+            }
+        }
         let (send, recv) = connection
             .open_bi()
             .await
@@ -280,7 +305,7 @@ impl Console {
     /// Ends the session cleanly.
     pub async fn close(self) {
         self.connection.close(
-            quinn::VarInt::from_u32(CloseCode::Normal.code()),
+            VarInt::from_u32(CloseCode::Normal.code()),
             b"console closed",
         );
         self.endpoint.wait_idle().await;
@@ -302,7 +327,7 @@ impl Console {
         match error {
             LinkError::Decode(e) => {
                 self.connection.close(
-                    quinn::VarInt::from_u32(CloseCode::ProtocolViolation.code()),
+                    VarInt::from_u32(CloseCode::ProtocolViolation.code()),
                     e.to_string().as_bytes(),
                 );
                 ConsoleError::ProtocolViolation(e.to_string())

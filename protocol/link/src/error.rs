@@ -80,32 +80,24 @@ pub fn explain_connection_error(error: &ConnectionError) -> String {
                 None => format!("closed by the peer with code {code}: {reason}"),
             }
         }
-        ConnectionError::TransportError(e) if is_certificate_error(&e.to_string()) => format!(
-            "TLS refused our certificate ({e}): use a console certificate signed by this \
-             fleet's CA (teleecho-master certs --out DIR), within its validity dates"
+        ConnectionError::TransportError(e) => format!(
+            "we did not accept the ambulance ({e}): its certificate must carry the name \
+             given with --ambulance and be signed by this fleet's ca.crt"
         ),
-        ConnectionError::ConnectionClosed(close) if is_certificate_error(&format!("{close}")) => {
-            format!(
-                "the ambulance refused our certificate ({close}): use a console certificate \
-                 signed by this fleet's CA (teleecho-master certs --out DIR), within its \
-                 validity dates"
-            )
+        ConnectionError::ConnectionClosed(close) => {
+            let code = u64::from(close.error_code);
+            if (0x100..0x200).contains(&code) {
+                format!(
+                    "the ambulance refused our certificate (TLS alert {}, {}): use a \
+                     console certificate signed by this fleet's CA (teleecho-master certs \
+                     --out DIR), within its validity dates",
+                    code - 0x100,
+                    String::from_utf8_lossy(&close.reason)
+                )
+            } else {
+                format!("connection closed by the ambulance: {close}")
+            }
         }
-        ConnectionError::ConnectionClosed(close) => format!("connection closed: {close}"),
         other => format!("connection failed: {other}"),
     }
-}
-
-fn is_certificate_error(text: &str) -> bool {
-    let text = text.to_ascii_lowercase();
-    [
-        "certificate",
-        "unknownca",
-        "unknown ca",
-        "expired",
-        "bad cert",
-        "handshake",
-    ]
-    .iter()
-    .any(|needle| text.contains(needle))
 }
