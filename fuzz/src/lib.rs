@@ -1,5 +1,7 @@
-//! The checks behind each fuzz target, as plain functions so the corpus test and the
-//! fuzzers run the same code. Each panics only if a decoder broke its contract.
+//! The checks behind each fuzz target, one per decoder of outside input (control frames,
+//! streams of them, config files, peer certificates), as plain functions so the corpus
+//! test and the fuzzers run the same code. Each panics only if a decoder broke its
+//! contract.
 #![allow(
     clippy::panic,
     clippy::expect_used,
@@ -77,4 +79,18 @@ pub fn roundtrip_check(data: &[u8]) {
             "a valid message failed to encode"
         ),
     }
+}
+
+/// Any text as either binary's config file: a typed error or a value, never a panic.
+pub fn config_file_check(data: &[u8]) {
+    if let Ok(text) = std::str::from_utf8(data) {
+        let _ = toml::from_str::<teleecho_slave::cli::SlaveFile>(text);
+        let _ = toml::from_str::<teleecho_master::cli::MasterFile>(text);
+    }
+}
+
+/// Any bytes as a peer's certificate: role mapping fails cleanly on garbage.
+pub fn peer_certificate_check(data: &[u8]) {
+    let chain = [rustls::pki_types::CertificateDer::from(data.to_vec())];
+    let _ = teleecho_link::certified_peer(&chain);
 }

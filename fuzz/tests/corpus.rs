@@ -60,11 +60,23 @@ fn roundtrip_target_survives_the_corpus() {
 }
 
 #[test]
+fn config_file_target_survives_the_corpus() {
+    run_target(env!("CARGO_BIN_EXE_config_file"));
+}
+
+#[test]
+fn peer_certificate_target_survives_the_corpus() {
+    run_target(env!("CARGO_BIN_EXE_peer_certificate"));
+}
+
+#[test]
 fn checks_hold_on_the_corpus_in_process() {
     for file in corpus() {
         let bytes = std::fs::read(&file).expect("read");
         teleecho_fuzz::decode_frame_check(&bytes);
         teleecho_fuzz::stream_decoder_check(&bytes);
         teleecho_fuzz::roundtrip_check(&bytes);
+        teleecho_fuzz::config_file_check(&bytes);
+        teleecho_fuzz::peer_certificate_check(&bytes);
     }
 }

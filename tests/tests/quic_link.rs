@@ -143,7 +143,10 @@ async fn an_ambulance_with_the_wrong_name_is_not_trusted() {
     );
     options.ambulance = "ambulance-elsewhere".into();
     let error = expect_refused(options).await;
-    assert!(matches!(error, ConsoleError::AmbulanceNotTrusted { .. }), "{error:?}");
+    assert!(
+        matches!(error, ConsoleError::AmbulanceNotTrusted { .. }),
+        "{error:?}"
+    );
     assert!(error.to_string().contains("--ambulance"), "{error}");
     fleet.agent.shutdown().await;
 }

@@ -4,11 +4,14 @@
 use std::io::Write;
 use std::time::{Duration, Instant};
 
-use teleecho_link::{LinkSettings, clock};
+use quinn::Endpoint;
+use teleecho_link::{
+    CertificateAuthority, IdentityRequest, LinkSettings, client_config, clock, server_config,
+};
 use teleecho_master_core::{MasterConfig, MasterEvent};
 use teleecho_protocol::{
     CommandBody, Heartbeat, HeartbeatEcho, Message, ModeRequest, Plan, PlanId, Pose, RequestedMode,
-    RobotMode, RobotState, Waypoint, decode_frame, encode_frame,
+    RobotMode, RobotState, Role, Waypoint, decode_frame, encode_frame,
 };
 use teleecho_slave_core::SlaveConfig;
 
@@ -42,26 +45,114 @@ pub async fn link(iterations: usize, out: &mut impl Write) -> anyhow::Result<()>
     }
     console.close().await;
     lb.agent.shutdown().await;
+    let command_len = encode_frame(&Message::Command(teleecho_protocol::Command {
+        nonce: teleecho_protocol::SessionNonce([0; 16]),
+        seq: 1,
+        body: CommandBody::ModeRequest(ModeRequest {
+            mode: RequestedMode::Hold,
+        }),
+    }))?
+    .len();
+    let mut baseline = raw_echo(iterations, command_len).await?;
     samples.sort();
+    baseline.sort();
     writeln!(
         out,
-        "link: connect+handshake {:.2} ms; command round trip over {iterations} commands: \
-         median {:.3} ms, p90 {:.3} ms, p99 {:.3} ms, min {:.3} ms",
-        ms(handshake),
-        ms(percentile(&samples, 0.5)),
-        ms(percentile(&samples, 0.9)),
-        ms(percentile(&samples, 0.99)),
-        ms(percentile(&samples, 0.0)),
+        "link: connect + TLS + hello handshake {:.2} ms",
+        ms(handshake)
+    )?;
+    summary(
+        out,
+        "command round trip (ModeRequest -> Ack through the agent)",
+        &samples,
+    )?;
+    summary(
+        out,
+        &format!("baseline: raw QUIC echo of {command_len} bytes, same TLS"),
+        &baseline,
+    )?;
+    writeln!(
+        out,
+        "  command / baseline median: {:.2}x",
+        ms(percentile(&samples, 0.5)) / ms(percentile(&baseline, 0.5))
     )?;
     codec(out)?;
     Ok(())
 }
 
-/// Encode and decode throughput for typical messages.
-pub fn codec(out: &mut impl Write) -> anyhow::Result<()> {
+fn summary(out: &mut impl Write, what: &str, sorted: &[Duration]) -> std::io::Result<()> {
     writeln!(
         out,
-        "codec (median of 7 runs): {:<22} {:>7} {:>12} {:>11} {:>12} {:>11}",
+        "{what}, {} samples: median {:.3} ms, p90 {:.3} ms, p99 {:.3} ms, min {:.3} ms",
+        sorted.len(),
+        ms(percentile(sorted, 0.5)),
+        ms(percentile(sorted, 0.9)),
+        ms(percentile(sorted, 0.99)),
+        ms(percentile(sorted, 0.0)),
+    )
+}
+
+/// The floor under the command round trip: the same QUIC and TLS set-up echoing
+/// `len` bytes, with no cores, tasks or codec in the way.
+async fn raw_echo(iterations: usize, len: usize) -> anyhow::Result<Vec<Duration>> {
+    let ca = CertificateAuthority::generate("bench", 1)?;
+    let server_identity = ca.issue(&IdentityRequest::valid_for_days(
+        Role::Ambulance,
+        "bench-echo",
+        1,
+    ))?;
+    let client_identity = ca.issue(&IdentityRequest::valid_for_days(Role::Console, "bench", 1))?;
+    let settings = LinkSettings::default();
+    let server = Endpoint::server(
+        server_config(&ca.cert_der(), server_identity.identity(), &settings)?,
+        "127.0.0.1:0".parse()?,
+    )?;
+    let addr = server.local_addr()?;
+    let echo = tokio::spawn(async move {
+        let Some(incoming) = server.accept().await else {
+            return;
+        };
+        let Ok(connection) = incoming.await else {
+            return;
+        };
+        let Ok((mut send, mut recv)) = connection.accept_bi().await else {
+            return;
+        };
+        let mut buffer = vec![0u8; len];
+        while recv.read_exact(&mut buffer).await.is_ok() {
+            if send.write_all(&buffer).await.is_err() {
+                return;
+            }
+        }
+    });
+    let mut client = Endpoint::client("127.0.0.1:0".parse()?)?;
+    client.set_default_client_config(client_config(
+        &ca.cert_der(),
+        Some(client_identity.identity()),
+        &settings,
+    )?);
+    let connection = client.connect(addr, "bench-echo")?.await?;
+    let (mut send, mut recv) = connection.open_bi().await?;
+    let message = vec![7u8; len];
+    let mut reply = vec![0u8; len];
+    let mut samples = Vec::with_capacity(iterations);
+    for _ in 0..iterations {
+        let sent = clock::now();
+        send.write_all(&message).await?;
+        recv.read_exact(&mut reply).await?;
+        samples.push(sent.elapsed());
+    }
+    connection.close(0u32.into(), b"done");
+    echo.abort();
+    Ok(samples)
+}
+
+/// Encode and decode throughput for typical messages.
+pub fn codec(out: &mut impl Write) -> anyhow::Result<()> {
+    writeln!(out, "codec, median of 7 runs:")?;
+    writeln!(
+        out,
+        "  {:<22} {:>7} {:>10} {:>12} {:>10} {:>12}",
         "message", "bytes", "encode ns", "encode MB/s", "decode ns", "decode MB/s"
     )?;
     for (name, message) in sample_messages() {
@@ -85,7 +176,7 @@ pub fn codec(out: &mut impl Write) -> anyhow::Result<()> {
         let bytes = frame.len() as f64;
         writeln!(
             out,
-            "codec                      {name:<22} {:>7} {:>12.0} {:>11.1} {:>12.0} {:>11.1}",
+            "  {name:<22} {:>7} {:>10.0} {:>12.1} {:>10.0} {:>12.1}",
             frame.len(),
             e,
             bytes / e * 1e3,

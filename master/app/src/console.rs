@@ -189,11 +189,17 @@ impl Console {
             Ok(peer) if peer.role == Role::Ambulance => {}
             Ok(peer) => {
                 let detail = format!("{} holds the {} role", peer.name, peer.role);
-                connection.close(VarInt::from_u32(CloseCode::Refused.code()), detail.as_bytes());
+                connection.close(
+                    VarInt::from_u32(CloseCode::Refused.code()),
+                    detail.as_bytes(),
+                );
                 return Err(ConsoleError::AmbulanceNotTrusted { detail });
             }
             Err(detail) => {
-                connection.close(VarInt::from_u32(CloseCode::Refused.code()), detail.as_bytes());
+                connection.close(
+                    VarInt::from_u32(CloseCode::Refused.code()),
+                    detail.as_bytes(),
+                );
                 return Err(ConsoleError::AmbulanceNotTrusted { detail });
             }
         }

@@ -1,6 +1,11 @@
 //! The configuration examples in docs/config.md parse with the real config types, so the
 //! documentation cannot drift from the code.
-#![allow(clippy::expect_used, clippy::unwrap_used, clippy::panic, reason = "tests fail by panicking")]
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
 
 use teleecho_master::cli::MasterFile;
 use teleecho_slave::cli::SlaveFile;
