@@ -45,6 +45,9 @@ pub struct SimLink {
     pub exec: Vec<(Instant, ExecRequest)>,
     /// Close requests from the ambulance, with their time.
     pub closes: Vec<(Instant, CloseCode, String)>,
+    /// What the ambulance sent to or did with sessions other than the harness's own
+    /// (tests open extra sessions directly on the core).
+    pub other_sessions: Vec<(Instant, Outgoing)>,
     /// When a frame last reached the slave / the master.
     pub last_delivery_to_slave: Option<Instant>,
     /// When a frame last reached the master.
@@ -81,6 +84,7 @@ impl SimLink {
             master_events: Vec::new(),
             exec: Vec::new(),
             closes: Vec::new(),
+            other_sessions: Vec::new(),
             last_delivery_to_slave: None,
             last_delivery_to_master: None,
             closed: false,
@@ -151,6 +155,13 @@ impl SimLink {
         self.to_slave.push_back((self.now + self.latency, frame));
     }
 
+    /// Hands a message straight to the ambulance core on session `id` now (no latency),
+    /// then moves what it queued.
+    pub fn deliver_direct(&mut self, id: SessionId, message: Message) {
+        self.slave.handle_message(self.now, id, message);
+        self.pump();
+    }
+
     /// Lets the console act (propose, approve, command) at the current virtual time.
     pub fn act<T>(&mut self, action: impl FnOnce(&mut MasterSession, Instant) -> T) -> T {
         let result = action(&mut self.master, self.now);
@@ -215,8 +226,25 @@ impl SimLink {
         }
         while let Some(out) = self.slave.poll_outgoing() {
             match out {
-                Outgoing::Send { session, message } => {
-                    assert_eq!(session, SESSION);
+                Outgoing::Send { session, message } if session != SESSION => {
+                    self.other_sessions
+                        .push((now, Outgoing::Send { session, message }));
+                }
+                Outgoing::Close {
+                    session,
+                    code,
+                    reason,
+                } if session != SESSION => {
+                    self.other_sessions.push((
+                        now,
+                        Outgoing::Close {
+                            session,
+                            code,
+                            reason,
+                        },
+                    ));
+                }
+                Outgoing::Send { message, .. } => {
                     let frame = encode_frame(&message).expect("the ambulance sends valid frames");
                     if self.delivers() {
                         self.to_master.push_back((now + self.latency, frame));

@@ -530,3 +530,131 @@ fn random_loss_below_the_timeout_keeps_the_session_alive() {
         .count();
     assert_eq!((losses, slave_losses), (0, 0));
 }
+
+#[test]
+fn mismatched_heartbeat_settings_are_reconciled_by_the_console() {
+    // A slow ambulance (250 ms beats, 1 s timeout) and a default console: the console
+    // must not count the ambulance lost between its beats.
+    let mut link = SimLink::new(
+        SlaveConfig {
+            heartbeat: HeartbeatConfig {
+                interval: ms(250),
+                peer_timeout: ms(1000),
+            },
+            ..SlaveConfig::default()
+        },
+        MasterConfig::default(),
+        Role::Console,
+        ms(5),
+    );
+    link.run_for(Duration::from_secs(10));
+    assert!(link.master.is_established());
+    assert!(
+        !link
+            .master_events
+            .iter()
+            .any(|(_, e)| matches!(e, MasterEvent::PeerLost { .. })),
+        "the console declared a healthy ambulance lost"
+    );
+    // And an impatient ambulance (10 ms beats, 40 ms timeout) is served fast enough.
+    let mut link = SimLink::new(
+        SlaveConfig {
+            heartbeat: HeartbeatConfig {
+                interval: ms(10),
+                peer_timeout: ms(40),
+            },
+            ..SlaveConfig::default()
+        },
+        MasterConfig::default(),
+        Role::Console,
+        ms(2),
+    );
+    link.run_for(Duration::from_secs(5));
+    assert!(!link.exec.iter().any(|(_, r)| *r == ExecRequest::LinkLost));
+}
+
+#[test]
+fn a_command_arriving_after_the_loss_deadline_is_refused() {
+    let mut link = SimLink::connected();
+    propose_and_hold(&mut link, 1);
+    let hash = PlanHash::of(&common_plan::descent(1)).expect("hash");
+    let now_us = link.slave.link_time_us(link.now);
+    // The console falls silent; 300 ms later its approval arrives before the ambulance's
+    // timer has run (a backlog in the shell), together with a heartbeat.
+    link.cut = true;
+    link.now += ms(300);
+    link.deliver_direct(
+        teleecho_tests::sim::SESSION,
+        Message::Command(Command {
+            nonce: NONCE,
+            seq: 99,
+            body: CommandBody::Approval(Approval {
+                plan_id: PlanId(1),
+                plan_hash: hash,
+                operator: "dr-late".into(),
+                expires_at_us: now_us + 5_000_000,
+            }),
+        }),
+    );
+    assert_eq!(runs(&link), 0, "the late approval never ran");
+    assert_eq!(
+        link.exec.first().map(|(_, r)| r.clone()),
+        Some(ExecRequest::LinkLost)
+    );
+}
+
+#[test]
+fn any_console_may_take_over_from_a_lost_one_but_not_from_a_live_one() {
+    use teleecho_protocol::{Hello, PROTOCOL_VERSION};
+    use teleecho_slave_core::{Outgoing, PeerIdentity, SessionId};
+
+    let mut link = SimLink::connected();
+    let colleague = SessionId(7);
+    let hello = Message::Hello(Hello {
+        protocol_version: PROTOCOL_VERSION,
+        role: Role::Console,
+        software_version: "colleague".into(),
+    });
+    let open = |link: &mut SimLink, id| {
+        let now = link.now;
+        link.slave.open_session(
+            now,
+            id,
+            PeerIdentity {
+                role: Role::Console,
+                name: "console-colleague".into(),
+            },
+            SessionNonce([7; 16]),
+        );
+    };
+    // While the first console is live, the colleague is refused as busy.
+    open(&mut link, colleague);
+    link.deliver_direct(colleague, hello.clone());
+    assert!(link.other_sessions.iter().any(|(_, o)| matches!(o,
+        Outgoing::Send { message: Message::HelloReject(r), .. } if matches!(r.reason, RejectReason::Busy { .. }))));
+    // Once the first console is lost, a new colleague session takes command.
+    link.cut = true;
+    link.run_for(ms(400));
+    let second = SessionId(8);
+    open(&mut link, second);
+    link.other_sessions.clear();
+    link.deliver_direct(second, hello);
+    assert!(link.other_sessions.iter().any(|(_, o)| matches!(o,
+        Outgoing::Send { session, message: Message::HelloAck(_) } if *session == second)));
+    assert!(
+        link.closes
+            .iter()
+            .any(|(_, code, _)| *code == CloseCode::Refused),
+        "the lost session is closed"
+    );
+    assert_eq!(
+        link.slave.status(link.now).console.as_deref(),
+        Some("console-colleague")
+    );
+    // Taking over restores the link for the robot loop, and nothing runs.
+    assert_eq!(
+        link.exec.last().map(|(_, r)| r.clone()),
+        Some(ExecRequest::LinkRestored)
+    );
+    assert_eq!(runs(&link), 0);
+}

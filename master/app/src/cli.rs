@@ -103,8 +103,8 @@ pub struct CertsArgs {
     /// The observer's name.
     #[arg(long, default_value = "observer-1")]
     pub observer: String,
-    /// Validity of every certificate, days.
-    #[arg(long, default_value_t = 365)]
+    /// Validity of every certificate, days (at most 3660).
+    #[arg(long, default_value_t = 365, value_parser = clap::value_parser!(i64).range(1..=3660))]
     pub days: i64,
     /// Overwrite an existing CA in DIR.
     #[arg(long)]
@@ -195,9 +195,7 @@ impl RunArgs {
                 defaults.heartbeat.peer_timeout,
             ),
         };
-        if heartbeat.peer_timeout <= heartbeat.interval {
-            bail!("the peer timeout must be longer than the heartbeat interval");
-        }
+        heartbeat.check()?;
         let identity = self
             .identity
             .or(file.identity)
@@ -206,8 +204,8 @@ impl RunArgs {
             .filter(|r| *r != Role::Ambulance)
             .with_context(|| format!("--identity must be console or observer, not {identity}"))?;
         let approval_validity = match file.approval_validity_s {
-            Some(s) if s.is_finite() && s > 0.0 => Duration::from_secs_f64(s),
-            Some(s) => bail!("approval_validity_s must be positive, got {s}"),
+            Some(s) if s > 0.0 && s <= 300.0 => Duration::from_secs_f64(s),
+            Some(s) => bail!("approval_validity_s must be in (0, 300] seconds, got {s}"),
             None => defaults.approval_validity,
         };
         let session = MasterConfig {

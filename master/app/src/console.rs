@@ -2,7 +2,9 @@
 //!
 //! A reader task and a writer task own the two halves of the control stream and talk to the
 //! driver through bounded channels, so a timer firing never cancels a half-read frame and a
-//! stalled ambulance cannot block heartbeat handling.
+//! stalled ambulance cannot block heartbeat handling. Heartbeats go out while the caller is
+//! inside [`Console::next_event`] (or [`Console::wait_for`]): an application must keep
+//! calling it, e.g. from its own task, or the ambulance will count it as lost.
 
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
@@ -244,6 +246,10 @@ impl Console {
         loop {
             if let Some(event) = self.session.poll_event() {
                 if let MasterEvent::ProtocolViolation(what) = &event {
+                    self.connection.close(
+                        VarInt::from_u32(CloseCode::ProtocolViolation.code()),
+                        what.as_bytes(),
+                    );
                     return Err(ConsoleError::ProtocolViolation(what.clone()));
                 }
                 return Ok(event);

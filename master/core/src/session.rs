@@ -102,7 +102,13 @@ impl MasterSession {
         match (&mut self.phase, message) {
             (Phase::Ended, _) => {}
             (Phase::AwaitingAck { .. }, Message::HelloAck(ack)) => {
-                let heartbeat = HeartbeatMonitor::new(self.config.heartbeat, self.epoch, now);
+                // Beat often enough for the ambulance's timeout, and give it as long as its
+                // own interval needs, whatever our local settings say.
+                let agreed = self.config.heartbeat.agreed_with(
+                    Duration::from_millis(u64::from(ack.heartbeat_interval_ms)),
+                    Duration::from_millis(u64::from(ack.peer_timeout_ms)),
+                );
+                let heartbeat = HeartbeatMonitor::new(agreed, self.epoch, now);
                 self.events.push_back(MasterEvent::Connected(ack.clone()));
                 self.phase = Phase::Established { ack, heartbeat };
                 self.handle_timeout(now);

@@ -25,6 +25,9 @@ use time::OffsetDateTime;
 use crate::error::LinkError;
 use crate::tls::Identity;
 
+/// Longest validity a certificate may be given, days (ten years).
+pub const MAX_DAYS: i64 = 3660;
+
 /// The organisation name every fleet certificate carries.
 const ORGANISATION: &str = "TeleEcho fleet";
 
@@ -51,8 +54,9 @@ pub struct IdentityRequest {
 }
 
 impl IdentityRequest {
-    /// A request valid from an hour ago for `days` days.
+    /// A request valid from an hour ago for `days` days (clamped to 1..=[`MAX_DAYS`]).
     pub fn valid_for_days(role: Role, name: &str, days: i64) -> IdentityRequest {
+        let days = days.clamp(1, MAX_DAYS);
         let now = OffsetDateTime::now_utc();
         IdentityRequest {
             role,
@@ -89,8 +93,9 @@ impl IssuedIdentity {
 }
 
 impl CertificateAuthority {
-    /// A new CA for the fleet `fleet`, valid for `days` days.
+    /// A new CA for the fleet `fleet`, valid for `days` days (clamped to 1..=[`MAX_DAYS`]).
     pub fn generate(fleet: &str, days: i64) -> Result<CertificateAuthority, LinkError> {
+        let days = days.clamp(1, MAX_DAYS);
         let mut params = CertificateParams::new(Vec::<String>::new())?;
         params.distinguished_name = distinguished_name(&format!("{fleet} CA"), None);
         params.is_ca = IsCa::Ca(BasicConstraints::Constrained(0));
@@ -116,6 +121,18 @@ impl CertificateAuthority {
 
     /// Signs a new identity.
     pub fn issue(&self, request: &IdentityRequest) -> Result<IssuedIdentity, LinkError> {
+        let name = &request.name;
+        let valid_name = !name.is_empty()
+            && name.len() <= crate::identity::MAX_NAME_LEN
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '.');
+        if !valid_name {
+            return Err(LinkError::Certificate(format!(
+                "name {name:?}: use 1 to {} letters, digits, '-' or '.'",
+                crate::identity::MAX_NAME_LEN
+            )));
+        }
         let names = match request.role {
             Role::Ambulance => vec![request.name.clone()],
             Role::Console | Role::Observer => Vec::new(),
@@ -240,8 +257,9 @@ impl FleetFiles {
     }
 
     fn write(&self, file: &str, contents: &str, secret: bool) -> Result<(), LinkError> {
+        use std::io::Write;
         let path = self.dir.join(file);
-        let result = std::fs::write(&path, contents).and_then(|()| restrict(&path, secret));
+        let result = create(&path, secret).and_then(|mut f| f.write_all(contents.as_bytes()));
         result.map_err(|source| LinkError::Write { path, source })
     }
 }
@@ -253,14 +271,24 @@ fn read(path: &Path) -> Result<String, LinkError> {
     })
 }
 
+/// Creates (or truncates) a file; secrets are created readable by the owner only, so a
+/// key is never readable by others, not even briefly.
 #[cfg(unix)]
-fn restrict(path: &Path, secret: bool) -> std::io::Result<()> {
-    use std::os::unix::fs::PermissionsExt;
+fn create(path: &Path, secret: bool) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
     let mode = if secret { 0o600 } else { 0o644 };
-    std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode))
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .mode(mode)
+        .open(path)?;
+    // An existing file keeps its old mode through open(); set it explicitly.
+    file.set_permissions(std::fs::Permissions::from_mode(mode))?;
+    Ok(file)
 }
 
 #[cfg(not(unix))]
-fn restrict(_path: &Path, _secret: bool) -> std::io::Result<()> {
-    Ok(())
+fn create(path: &Path, _secret: bool) -> std::io::Result<std::fs::File> {
+    std::fs::File::create(path)
 }

@@ -8,6 +8,10 @@ use x509_parser::prelude::{FromDer, X509Certificate};
 
 use crate::error::LinkError;
 
+/// Longest peer name (certificate CN) accepted, bytes. Names travel in status messages,
+/// whose text fields hold at most 256 bytes.
+pub const MAX_NAME_LEN: usize = 64;
+
 /// The peer as its certificate names it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct CertifiedPeer {
@@ -45,5 +49,11 @@ pub fn certified_peer(chain: &[CertificateDer<'_>]) -> Result<CertifiedPeer, Lin
         .and_then(|cn| cn.as_str().ok())
         .ok_or_else(|| LinkError::Certificate("subject has no CN".into()))?
         .to_owned();
+    if name.is_empty() || name.len() > MAX_NAME_LEN {
+        return Err(LinkError::Certificate(format!(
+            "CN must be 1 to {MAX_NAME_LEN} bytes, is {}",
+            name.len()
+        )));
+    }
     Ok(CertifiedPeer { role, name })
 }

@@ -4,13 +4,55 @@ use std::time::{Duration, Instant};
 
 use crate::messages::{Heartbeat, HeartbeatEcho};
 
-/// Heartbeat timing for one side of a link.
+/// Heartbeat timing for one side of a link. The monitor treats an interval below
+/// [`HeartbeatConfig::MIN_INTERVAL`] as that minimum, so a zero can never spin it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct HeartbeatConfig {
     /// How often to send a heartbeat (default 50 ms).
     pub interval: Duration,
     /// Silence after which the peer counts as lost (default 200 ms).
     pub peer_timeout: Duration,
+}
+
+/// Heartbeat settings outside what a link can sensibly use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum HeartbeatConfigError {
+    /// The interval is not within 1 ms to 10 s.
+    #[error("the heartbeat interval must be 1 ms to 10 s, not {0:?}")]
+    Interval(Duration),
+    /// The timeout is not longer than the interval, or above 60 s.
+    #[error(
+        "the peer timeout must be longer than the heartbeat interval and at most 60 s, not {0:?}"
+    )]
+    Timeout(Duration),
+}
+
+impl HeartbeatConfig {
+    /// The shortest interval the monitor uses.
+    pub const MIN_INTERVAL: Duration = Duration::from_millis(1);
+
+    /// Checks settings from a user: interval 1 ms to 10 s, timeout above the interval and
+    /// at most 60 s (a larger one would quietly turn loss detection off).
+    pub fn check(&self) -> Result<(), HeartbeatConfigError> {
+        if !(Self::MIN_INTERVAL..=Duration::from_secs(10)).contains(&self.interval) {
+            return Err(HeartbeatConfigError::Interval(self.interval));
+        }
+        if self.peer_timeout <= self.interval || self.peer_timeout > Duration::from_secs(60) {
+            return Err(HeartbeatConfigError::Timeout(self.peer_timeout));
+        }
+        Ok(())
+    }
+
+    /// The settings to use on a link whose peer sends every `peer_interval` and declares
+    /// us lost after `peer_timeout`: send at least four times per peer timeout, and wait
+    /// at least three peer intervals before declaring the peer lost. With sensible equal
+    /// settings on both sides (e.g. the defaults, 50 ms and 200 ms) this changes nothing.
+    pub fn agreed_with(self, peer_interval: Duration, peer_timeout: Duration) -> HeartbeatConfig {
+        HeartbeatConfig {
+            interval: self.interval.min(peer_timeout / 4).max(Self::MIN_INTERVAL),
+            peer_timeout: self.peer_timeout.max(peer_interval * 3),
+        }
+    }
 }
 
 impl Default for HeartbeatConfig {
@@ -119,9 +161,10 @@ impl HeartbeatMonitor {
         if now < self.next_send_at {
             return None;
         }
-        while self.next_send_at <= now {
-            self.next_send_at += self.config.interval;
-        }
+        let interval = self.config.interval.max(HeartbeatConfig::MIN_INTERVAL);
+        let behind = now.saturating_duration_since(self.next_send_at).as_nanos();
+        let slots = u32::try_from(behind / interval.as_nanos() + 1).unwrap_or(u32::MAX);
+        self.next_send_at += interval.saturating_mul(slots);
         let seq = self.next_seq;
         self.next_seq += 1;
         Some(Heartbeat {
@@ -250,6 +293,28 @@ mod tests {
         assert_eq!(hb.poll_heartbeat(t0 + ms(220)).map(|h| h.seq), Some(3));
         assert_eq!(hb.poll_heartbeat(t0 + ms(220)), None);
         assert_eq!(hb.poll_heartbeat(t0 + ms(250)).map(|h| h.seq), Some(4));
+    }
+
+    #[test]
+    fn a_zero_interval_cannot_spin_the_monitor() {
+        let t0 = origin();
+        let config = HeartbeatConfig {
+            interval: Duration::ZERO,
+            peer_timeout: ms(200),
+        };
+        let mut hb = HeartbeatMonitor::new(config, t0, t0);
+        assert!(hb.poll_heartbeat(t0 + ms(10)).is_some());
+        assert_eq!(hb.poll_timeout(), t0 + ms(11));
+    }
+
+    #[test]
+    fn agreed_settings_respect_the_peer() {
+        let ours = HeartbeatConfig::default();
+        assert_eq!(ours.agreed_with(ms(50), ms(200)), ours);
+        let slow_peer = ours.agreed_with(ms(250), ms(1000));
+        assert_eq!(slow_peer.peer_timeout, ms(750));
+        let impatient_peer = ours.agreed_with(ms(10), ms(40));
+        assert_eq!(impatient_peer.interval, ms(10));
     }
 
     #[test]

@@ -3,4 +3,6 @@
 
 mod heartbeat;
 
-pub use heartbeat::{HeartbeatConfig, HeartbeatMonitor, LinkEvent, StaleHeartbeat};
+pub use heartbeat::{
+    HeartbeatConfig, HeartbeatConfigError, HeartbeatMonitor, LinkEvent, StaleHeartbeat,
+};

@@ -32,7 +32,8 @@ pub enum CommandBody {
     Plan(Plan),
     /// Tag 1: the operator approved the plan with this hash; run it.
     Approval(Approval),
-    /// Tag 2: stop the running plan and hold.
+    /// Tag 2: stop the running plan and hold; also voids a plan held for approval.
+    /// Always accepted, even during an e-stop.
     Abort(Abort),
     /// Tag 3: emergency stop. Latches until [`CommandBody::EStopClear`].
     EStop(EStop),
@@ -76,13 +77,14 @@ pub struct Approval {
     pub expires_at_us: u64,
 }
 
-/// Stop the running plan.
+/// Stop the running plan, whichever it is: stopping is never refused, so `plan_id` is
+/// recorded for the log but does not have to match.
 ///
 /// Layout: `plan_id` option byte then varint u64.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "arbitrary", derive(arbitrary::Arbitrary))]
 pub struct Abort {
-    /// The plan to abort; `None` aborts whatever runs.
+    /// The plan the operator meant to abort, for the log; `None` for "whatever runs".
     pub plan_id: Option<PlanId>,
 }
 
@@ -114,7 +116,7 @@ pub enum RequestedMode {
     Hold,
     /// Tag 1: lift off along the probe axis back to the entry pose, then hold.
     Retract,
-    /// Tag 2: idle (only from hold, with no plan).
+    /// Tag 2: idle (only from hold or idle, with no plan running).
     Idle,
 }
 

@@ -48,8 +48,10 @@ pub struct Waypoint {
 pub struct PlanHash(pub [u8; 32]);
 
 impl PlanHash {
-    /// Hashes the plan's canonical encoding: the very bytes that travel inside the
-    /// [`crate::Command`] frame (postcard encodes a nested struct as its own bytes).
+    /// Hashes the plan's canonical encoding: what the console puts inside the
+    /// [`crate::Command`] frame (postcard encodes a nested struct as its own bytes). The
+    /// ambulance hashes its re-encoding of the plan it decoded, so both sides hash the same
+    /// canonical bytes even if a sender were to use non-minimal varints.
     pub fn of(plan: &Plan) -> Result<PlanHash, postcard::Error> {
         let bytes = postcard::to_allocvec(plan)?;
         Ok(PlanHash(Sha256::digest(&bytes).into()))
@@ -80,6 +82,19 @@ impl Validate for Plan {
             return Err(ValidationError {
                 field: "plan.waypoints",
                 problem: Problem::Empty,
+            });
+        }
+        if self.waypoints.first().map(|w| w.time_from_start_s) != Some(0.0) {
+            return Err(ValidationError {
+                field: "plan.waypoints.time_from_start_s",
+                problem: Problem::OutOfRange {
+                    value: self
+                        .waypoints
+                        .first()
+                        .map_or(f64::NAN, |w| w.time_from_start_s),
+                    min: 0.0,
+                    max: 0.0,
+                },
             });
         }
         let mut previous_s = f64::NEG_INFINITY;

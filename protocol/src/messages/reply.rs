@@ -78,7 +78,7 @@ pub enum NackReason {
         /// Which limit, by how much.
         detail: String,
     },
-    /// Tag 9: an emergency stop is latched; only EStopClear is accepted.
+    /// Tag 9: an emergency stop is latched; only Abort, EStop and EStopClear are accepted.
     #[error("emergency stop latched")]
     EStopLatched,
     /// Tag 10: the command cannot be honoured in the current state.

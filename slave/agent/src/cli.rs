@@ -120,11 +120,6 @@ impl SlaveArgs {
         let certs = self.certs.or(file.certs).context(
             "no certificates: pass --certs DIR (teleecho-master certs --out DIR makes one)",
         )?;
-        let fleet = FleetFiles::new(&certs);
-        let ca = fleet.ca()?;
-        let identity = fleet.identity("ambulance")?;
-        let me = certified_peer(&identity.chain)
-            .with_context(|| format!("{}/ambulance.crt", certs.display()))?;
         let defaults = SlaveConfig::default();
         let heartbeat = HeartbeatConfig {
             interval: millis(
@@ -136,9 +131,12 @@ impl SlaveArgs {
                 defaults.heartbeat.peer_timeout,
             ),
         };
-        if heartbeat.peer_timeout <= heartbeat.interval {
-            bail!("the peer timeout must be longer than the heartbeat interval");
-        }
+        heartbeat.check()?;
+        let fleet = FleetFiles::new(&certs);
+        let ca = fleet.ca()?;
+        let identity = fleet.identity("ambulance")?;
+        let me = certified_peer(&identity.chain)
+            .with_context(|| format!("{}/ambulance.crt", certs.display()))?;
         let envelope = Envelope {
             force_cap_n: self
                 .force_cap_n
@@ -155,8 +153,8 @@ impl SlaveArgs {
             );
         }
         let max_approval_validity = match file.max_approval_validity_s {
-            Some(s) if s.is_finite() && s > 0.0 => Duration::from_secs_f64(s),
-            Some(s) => bail!("max_approval_validity_s must be positive, got {s}"),
+            Some(s) if s > 0.0 && s <= 300.0 => Duration::from_secs_f64(s),
+            Some(s) => bail!("max_approval_validity_s must be in (0, 300] seconds, got {s}"),
             None => defaults.max_approval_validity,
         };
         Ok(Resolved {

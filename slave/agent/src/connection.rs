@@ -102,10 +102,18 @@ pub(crate) async fn serve(
         connection.clone(),
     ));
     read_loop(FrameReader::new(recv), id, &inputs).await;
-    // Wait for the transport to end so the core learns when the peer is really gone.
-    let reason = connection.closed().await;
-    debug!(session = id.0, %reason, "connection ended");
+    // A session is its control stream: when the console's side of it ends (finished,
+    // reset, or cut by an undecodable frame) the session ends, even if QUIC keep-alives
+    // would hold the connection open. The core closes with a reason first when it can.
     let _ = inputs.send(CoreInput::Closed { id }).await;
+    let reason = tokio::time::timeout(CLOSE_FLUSH, connection.closed()).await;
+    if reason.is_err() {
+        connection.close(
+            VarInt::from_u32(CloseCode::Normal.code()),
+            b"control stream ended",
+        );
+    }
+    debug!(session = id.0, "connection ended");
 }
 
 fn peer_identity(connection: &Connection) -> Result<PeerIdentity, LinkError> {
@@ -146,12 +154,18 @@ async fn write_loop(
 ) {
     while let Some(command) = commands.recv().await {
         match command {
-            WriterCommand::Send(message) => {
-                if let Err(e) = writer.send(&message).await {
+            WriterCommand::Send(message) => match writer.send(&message).await {
+                Ok(()) => {}
+                // A message this side cannot encode is a bug here, not the peer's fault:
+                // log it, drop that message, keep the session.
+                Err(LinkError::Encode(e)) => {
+                    warn!(error = %e, kind = message.kind(), "message not sent")
+                }
+                Err(e) => {
                     debug!(error = %e, "write failed");
                     return;
                 }
-            }
+            },
             WriterCommand::Close { code, reason } => {
                 let _ = writer.finish();
                 let _ = tokio::time::timeout(CLOSE_FLUSH, writer.stopped()).await;

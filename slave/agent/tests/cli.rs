@@ -67,3 +67,22 @@ fn a_malformed_config_file_is_a_clear_error() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("invalid config file"), "{stderr}");
 }
+
+#[test]
+fn heartbeat_settings_outside_the_sane_range_are_refused() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let status = Command::new(env!("CARGO_BIN_EXE_teleecho-slave"))
+        .args(["--sim", "--listen", "127.0.0.1:0", "--certs"])
+        .arg(dir.path())
+        .args(["--heartbeat-ms", "0"])
+        .output()
+        .expect("runs");
+    assert!(!status.status.success());
+    // The certificate directory is empty, so a pass of the heartbeat check would fail on
+    // ca.crt instead: the message proves the heartbeat was checked first.
+    let stderr = String::from_utf8_lossy(&status.stderr);
+    assert!(
+        stderr.contains("heartbeat interval must be 1 ms to 10 s"),
+        "{stderr}"
+    );
+}

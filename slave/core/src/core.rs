@@ -137,6 +137,9 @@ impl SlaveCore {
 
     /// A message arrived on a session's control stream.
     pub fn handle_message(&mut self, now: Instant, id: SessionId, message: Message) {
+        // A deadline that passed while this message waited in a queue counts first: a
+        // command must not slip in after the console should already count as lost.
+        self.check_loss(now, id);
         let Some(session) = self.sessions.get_mut(&id) else {
             return;
         };
@@ -144,6 +147,7 @@ impl SlaveCore {
             (Phase::Closing, _) => {}
             (Phase::AwaitingHello { .. }, Message::Hello(hello)) => self.on_hello(now, id, hello),
             (Phase::AwaitingHello { .. }, other) => self.reject(
+                now,
                 id,
                 RejectReason::ExpectedHello,
                 format!("the first message must be hello, got {}", other.kind()),
@@ -160,6 +164,7 @@ impl SlaveCore {
                 self.on_command(now, id, command);
             }
             (Phase::Established { .. }, other) => self.close(
+                now,
                 id,
                 teleecho_protocol::CloseCode::ProtocolViolation,
                 format!("a console may not send {}", other.kind()),
@@ -168,9 +173,10 @@ impl SlaveCore {
     }
 
     /// Bytes from a session did not decode: its stream is out of step, so it is closed.
-    pub fn handle_decode_error(&mut self, _now: Instant, id: SessionId, error: &DecodeError) {
+    pub fn handle_decode_error(&mut self, now: Instant, id: SessionId, error: &DecodeError) {
         warn!(session = id.0, %error, "undecodable frame; closing");
         self.close(
+            now,
             id,
             teleecho_protocol::CloseCode::ProtocolViolation,
             format!("undecodable frame: {error}"),
@@ -178,11 +184,11 @@ impl SlaveCore {
     }
 
     /// The connection is gone (closed by either side, or timed out in transport).
-    pub fn session_closed(&mut self, _now: Instant, id: SessionId) {
+    pub fn session_closed(&mut self, now: Instant, id: SessionId) {
         if self.sessions.remove(&id).is_some() {
             info!(session = id.0, "connection closed");
         }
-        self.release_command(id);
+        self.release_command(now, id);
     }
 
     /// Sends due heartbeats and status, expires handshakes, detects lost peers.
@@ -208,6 +214,7 @@ impl SlaveCore {
             }
             if expired {
                 self.close(
+                    now,
                     id,
                     teleecho_protocol::CloseCode::HandshakeTimeout,
                     "no hello in time".into(),
@@ -219,6 +226,16 @@ impl SlaveCore {
         }
         if now >= self.next_status_at {
             self.broadcast_status(now);
+        }
+    }
+
+    fn check_loss(&mut self, now: Instant, id: SessionId) {
+        let lost = match self.sessions.get_mut(&id).map(|s| &mut s.phase) {
+            Some(Phase::Established { heartbeat, .. }) => heartbeat.handle_timeout(now),
+            _ => None,
+        };
+        if let Some(LinkEvent::PeerLost { silent_for }) = lost {
+            self.on_peer_lost(now, id, silent_for);
         }
     }
 
@@ -289,6 +306,7 @@ impl SlaveCore {
                 self.config.protocol_version, hello.protocol_version
             );
             return self.reject(
+                now,
                 id,
                 reason,
                 detail,
@@ -304,13 +322,20 @@ impl SlaveCore {
                 "the certificate of {} grants the {} role, the hello claimed {}",
                 peer.name, peer.role, hello.role
             );
-            return self.reject(id, reason, detail, teleecho_protocol::CloseCode::Refused);
+            return self.reject(
+                now,
+                id,
+                reason,
+                detail,
+                teleecho_protocol::CloseCode::Refused,
+            );
         }
-        if peer.role == Role::Console && !self.take_command(id, &peer) {
+        if peer.role == Role::Console && !self.take_command(now, id) {
             let holder = self.status(now).console.unwrap_or_default();
             let detail =
                 format!("{holder} already commands this ambulance; connect as an observer");
             return self.reject(
+                now,
                 id,
                 RejectReason::Busy { holder },
                 detail,
@@ -340,30 +365,33 @@ impl SlaveCore {
         self.handle_timeout(now);
     }
 
-    /// Gives command to console session `id` if no live console holds it. A console whose
-    /// link is lost is replaced by a new session with the same certificate identity, so an
-    /// operator can reconnect before the old connection times out.
-    fn take_command(&mut self, id: SessionId, peer: &PeerIdentity) -> bool {
+    /// Gives command to console session `id` unless a live console holds it. A console
+    /// whose link is lost can be replaced by any console (its own operator reconnecting
+    /// before the old connection times out, or a colleague taking over); the lost session
+    /// could not command anyway, and the new one starts with nothing approved.
+    fn take_command(&mut self, now: Instant, id: SessionId) -> bool {
         if let Some(holder) = self.commander {
             let replaceable = self.sessions.get(&holder).is_none_or(|s| {
-                s.peer.name == peer.name
-                    && matches!(&s.phase, Phase::Established { heartbeat, .. } if heartbeat.is_peer_lost())
+                matches!(&s.phase, Phase::Established { heartbeat, .. } if heartbeat.is_peer_lost())
             });
             if !replaceable {
                 return false;
             }
+            info!(old = holder.0, new = id.0, "a lost console is superseded");
             self.close(
+                now,
                 holder,
                 teleecho_protocol::CloseCode::Refused,
-                "superseded by a new session of the same console".into(),
+                "superseded by a new console session".into(),
             );
         }
         self.commander = Some(id);
-        self.supervisor.on_console_attached();
+        self.supervisor.on_console_attached(&mut self.exec);
         true
     }
 
     fn on_command(&mut self, now: Instant, id: SessionId, command: Command) {
+        let now_us = self.link_time_us(now);
         let Some(Session {
             peer,
             phase: Phase::Established { gate, .. },
@@ -375,8 +403,6 @@ impl SlaveCore {
         let seq = command.seq;
         let what = command.body.name();
         let answer = gate.admit(&command).and_then(|()| {
-            let now_us = u64::try_from(now.saturating_duration_since(self.epoch).as_micros())
-                .unwrap_or(u64::MAX);
             self.supervisor
                 .handle(now_us, &peer.name, command.body, &mut self.exec)
         });
@@ -428,15 +454,29 @@ impl SlaveCore {
         }
     }
 
-    fn release_command(&mut self, id: SessionId) {
-        if self.commander == Some(id) {
-            self.commander = None;
-            self.supervisor.on_link_lost(&mut self.exec);
+    /// The console in command is gone (closed, superseded, protocol violation): the robot
+    /// reacts as to a lost link, and every session hears about it at once.
+    fn release_command(&mut self, now: Instant, id: SessionId) {
+        if self.commander != Some(id) {
+            return;
         }
+        self.commander = None;
+        let was_lost = self.supervisor.link_lost();
+        self.supervisor.on_link_lost(&mut self.exec);
+        if !was_lost {
+            let fault = Fault {
+                at_us: self.link_time_us(now),
+                code: FaultCode::LinkLost,
+                detail: "the console in command disconnected: robot holds or retracts".into(),
+            };
+            self.broadcast(&Message::Fault(fault));
+        }
+        self.broadcast_status(now);
     }
 
     fn reject(
         &mut self,
+        now: Instant,
         id: SessionId,
         reason: RejectReason,
         detail: String,
@@ -450,10 +490,16 @@ impl SlaveCore {
                 detail: truncate_text(&detail),
             }),
         );
-        self.close(id, code, detail);
+        self.close(now, id, code, detail);
     }
 
-    fn close(&mut self, id: SessionId, code: teleecho_protocol::CloseCode, reason: String) {
+    fn close(
+        &mut self,
+        now: Instant,
+        id: SessionId,
+        code: teleecho_protocol::CloseCode,
+        reason: String,
+    ) {
         if let Some(session) = self.sessions.get_mut(&id) {
             if matches!(session.phase, Phase::Closing) {
                 return;
@@ -465,7 +511,7 @@ impl SlaveCore {
                 reason,
             });
         }
-        self.release_command(id);
+        self.release_command(now, id);
     }
 
     fn send(&mut self, session: SessionId, message: Message) {

@@ -119,9 +119,18 @@ impl Supervisor {
         }
     }
 
-    /// A console took command: its link is live.
-    pub fn on_console_attached(&mut self) {
-        self.link_lost = false;
+    /// A console took command: its link is live. The robot loop hears `LinkRestored` if the
+    /// previous console had been lost, so its requests always pair up. Nothing resumes.
+    /// The memory of used approvals starts afresh: a new session has a new nonce, so an
+    /// old approval cannot be replayed into it, and the same plan may be approved anew.
+    pub fn on_console_attached(&mut self, exec: &mut VecDeque<ExecRequest>) {
+        self.consumed.clear();
+        self.on_link_restored(exec);
+    }
+
+    /// Whether the console in command is currently lost (or none is attached).
+    pub fn link_lost(&self) -> bool {
+        self.link_lost
     }
 
     /// Current (commanded) robot mode.
@@ -240,6 +249,11 @@ impl Supervisor {
                 if let Some(active) = self.active {
                     return Err(NackReason::InvalidState {
                         detail: format!("{active} is running; abort it first"),
+                    });
+                }
+                if !matches!(self.mode, RobotMode::Holding | RobotMode::Idle) {
+                    return Err(NackReason::InvalidState {
+                        detail: format!("idle only from hold, not from {:?}", self.mode),
                     });
                 }
                 self.mode = RobotMode::Idle;
