@@ -18,7 +18,7 @@ use crate::console::ConsoleOptions;
 /// The TeleEcho sonographer's console. Connects to an ambulance over QUIC with mutual TLS,
 /// shows its state, and sends motion plans only after the operator approves them.
 #[derive(Debug, Parser)]
-#[command(name = "teleecho-master", version, about, long_about = None)]
+#[command(name = "teleecho-master", version)]
 pub struct MasterArgs {
     /// A tool instead of a session.
     #[command(subcommand)]

@@ -56,6 +56,19 @@ impl Drop for KillOnDrop {
     }
 }
 
+/// Starts `teleecho-slave --sim` with the certificates in `certs` on a free port.
+fn spawn_slave(certs: &Path) -> (String, KillOnDrop) {
+    let listen = format!("127.0.0.1:{}", free_port());
+    let child = Command::new(slave_binary())
+        .args(["--sim", "--listen", &listen, "--certs"])
+        .arg(certs)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("slave starts");
+    (listen, KillOnDrop(child))
+}
+
 #[test]
 fn certs_writes_a_fleet_and_refuses_to_overwrite_it() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -117,17 +130,7 @@ fn loopback_headless_runs_the_session_and_exits_zero() {
 fn two_processes_with_real_certificates() {
     let dir = tempfile::tempdir().expect("tempdir");
     make_certs(dir.path());
-    let port = free_port();
-    let listen = format!("127.0.0.1:{port}");
-    let _slave = KillOnDrop(
-        Command::new(slave_binary())
-            .args(["--sim", "--listen", &listen, "--certs"])
-            .arg(dir.path())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("slave starts"),
-    );
+    let (listen, _slave) = spawn_slave(dir.path());
     // QUIC retransmits its first packet until the slave is up: no sleep needed.
     let output = master()
         .args(["--connect", &listen, "--certs"])
@@ -188,17 +191,7 @@ fn a_certificate_from_another_fleet_is_an_actionable_error() {
     for file in ["console.crt", "console.key"] {
         std::fs::copy(theirs.path().join(file), mixed.path().join(file)).expect("copy");
     }
-    let port = free_port();
-    let listen = format!("127.0.0.1:{port}");
-    let _slave = KillOnDrop(
-        Command::new(slave_binary())
-            .args(["--sim", "--listen", &listen, "--certs"])
-            .arg(ours.path())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("slave starts"),
-    );
+    let (listen, _slave) = spawn_slave(ours.path());
     let output = master()
         .args(["--connect", &listen, "--certs"])
         .arg(mixed.path())

@@ -17,7 +17,7 @@ use crate::AgentOptions;
 /// The TeleEcho ambulance agent: holds the robot and its safety limits, serves one
 /// commanding console and any number of observers over QUIC with mutual TLS.
 #[derive(Debug, Parser)]
-#[command(name = "teleecho-slave", version, about, long_about = None)]
+#[command(name = "teleecho-slave", version)]
 pub struct SlaveArgs {
     /// Run the simulated ambulance (arm, patient, cameras) instead of real hardware.
     /// Required until hardware drivers exist.
