@@ -102,11 +102,19 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     if agent.is_some() {
         loopback::demo_exam(&mut console, &resolved.operator, &mut out).await?;
     }
-    let health = headless::run(&mut console, resolved.seconds, &mut out).await;
+    let health = tokio::select! {
+        health = headless::run(&mut console, resolved.seconds, &mut out) => Some(health),
+        _ = tokio::signal::ctrl_c() => None,
+    };
+    // Close cleanly either way, so the ambulance sees a session end, not a lost link.
     console.close().await;
     if let Some(agent) = agent {
         agent.shutdown().await;
     }
+    let Some(health) = health else {
+        writeln!(out, "interrupted; session closed")?;
+        return Ok(ExitCode::from(130));
+    };
     let health = health?;
     if health.healthy() {
         writeln!(out, "session healthy for {} s", health.seconds)?;

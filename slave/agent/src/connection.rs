@@ -106,7 +106,9 @@ pub(crate) async fn serve(
     // reset, or cut by an undecodable frame) the session ends, even if QUIC keep-alives
     // would hold the connection open. The core closes with a reason first when it can.
     let _ = inputs.send(CoreInput::Closed { id }).await;
-    let reason = tokio::time::timeout(CLOSE_FLUSH, connection.closed()).await;
+    // Give a closing writer (which flushes for up to CLOSE_FLUSH) time to close with its
+    // own code first.
+    let reason = tokio::time::timeout(CLOSE_FLUSH * 2, connection.closed()).await;
     if reason.is_err() {
         connection.close(
             VarInt::from_u32(CloseCode::Normal.code()),
