@@ -658,3 +658,56 @@ fn any_console_may_take_over_from_a_lost_one_but_not_from_a_live_one() {
     );
     assert_eq!(runs(&link), 0);
 }
+
+#[test]
+fn sessions_beyond_the_limit_are_refused() {
+    use teleecho_protocol::{Hello, PROTOCOL_VERSION};
+    use teleecho_slave_core::{Outgoing, PeerIdentity, SessionId};
+
+    let mut link = SimLink::new(
+        SlaveConfig {
+            max_sessions: 2,
+            ..SlaveConfig::default()
+        },
+        MasterConfig::default(),
+        Role::Console,
+        ms(5),
+    );
+    link.run_for(ms(100));
+    let hello = Message::Hello(Hello {
+        protocol_version: PROTOCOL_VERSION,
+        role: Role::Observer,
+        software_version: "watcher".into(),
+    });
+    for id in [SessionId(10), SessionId(11)] {
+        let now = link.now;
+        link.slave.open_session(
+            now,
+            id,
+            PeerIdentity {
+                role: Role::Observer,
+                name: format!("observer-{}", id.0),
+            },
+            SessionNonce([id.0 as u8; 16]),
+        );
+        link.deliver_direct(id, hello.clone());
+    }
+    let answered = |id: SessionId, accepted: bool| {
+        link.other_sessions.iter().any(|(_, o)| match o {
+            Outgoing::Send {
+                session,
+                message: Message::HelloAck(_),
+            } => *session == id && accepted,
+            Outgoing::Send {
+                session,
+                message: Message::HelloReject(r),
+            } => {
+                *session == id && !accepted && r.reason == RejectReason::TooManySessions { max: 2 }
+            }
+            _ => false,
+        })
+    };
+    assert!(answered(SessionId(10), true), "the second session fits");
+    assert!(answered(SessionId(11), false), "the third is refused");
+    assert!(link.master.is_established(), "the console is unaffected");
+}

@@ -82,6 +82,11 @@ pub enum RejectReason {
     },
     /// Tag 3: the first message was not a Hello.
     ExpectedHello,
+    /// Tag 4: the ambulance already serves as many sessions as it allows.
+    TooManySessions {
+        /// Its limit.
+        max: u32,
+    },
 }
 
 impl Validate for Hello {

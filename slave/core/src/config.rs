@@ -24,6 +24,9 @@ pub struct SlaveConfig {
     pub max_approval_validity: Duration,
     /// How often `Status` is sent even when nothing changed.
     pub status_interval: Duration,
+    /// The most sessions (the console in command plus observers) served at once; more
+    /// are refused, so watchers cannot starve the ambulance's uplink.
+    pub max_sessions: u32,
     /// The plan envelope.
     pub envelope: Envelope,
 }
@@ -38,6 +41,7 @@ impl Default for SlaveConfig {
             handshake_timeout: Duration::from_secs(2),
             max_approval_validity: Duration::from_secs(30),
             status_interval: Duration::from_secs(1),
+            max_sessions: 8,
             envelope: Envelope::default(),
         }
     }

@@ -330,6 +330,22 @@ impl SlaveCore {
                 teleecho_protocol::CloseCode::Refused,
             );
         }
+        let established = self
+            .sessions
+            .values()
+            .filter(|s| matches!(s.phase, Phase::Established { .. }))
+            .count();
+        if established >= usize::try_from(self.config.max_sessions).unwrap_or(usize::MAX) {
+            let max = self.config.max_sessions;
+            let detail = format!("this ambulance serves at most {max} sessions; try again later");
+            return self.reject(
+                now,
+                id,
+                RejectReason::TooManySessions { max },
+                detail,
+                teleecho_protocol::CloseCode::Refused,
+            );
+        }
         if peer.role == Role::Console && !self.take_command(now, id) {
             let holder = self.status(now).console.unwrap_or_default();
             let detail =
