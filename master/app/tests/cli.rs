@@ -56,6 +56,17 @@ impl Drop for KillOnDrop {
     }
 }
 
+/// Asserts the run exited 0 (showing both streams if not) and returns its stdout.
+fn succeeded(output: &std::process::Output) -> String {
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert!(
+        output.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    stdout
+}
+
 /// Starts `teleecho-slave --sim` with the certificates in `certs` on a free port.
 fn spawn_slave(certs: &Path) -> (String, KillOnDrop) {
     let listen = format!("127.0.0.1:{}", free_port());
@@ -109,12 +120,7 @@ fn loopback_headless_runs_the_session_and_exits_zero() {
         .args(["--loopback", "--headless", "--seconds", "2"])
         .output()
         .expect("runs");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    let stdout = succeeded(&output);
     assert!(stdout.contains("accepted for execution"), "{stdout}");
     let status_lines: Vec<&str> = stdout.lines().filter(|l| l.starts_with("t=")).collect();
     assert_eq!(status_lines.len(), 2, "{stdout}");
@@ -138,12 +144,7 @@ fn two_processes_with_real_certificates() {
         .args(["--headless", "--seconds", "2"])
         .output()
         .expect("runs");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    let stdout = succeeded(&output);
     assert!(stdout.contains("connected to ambulance-1"), "{stdout}");
     assert!(stdout.contains("our_role=console"), "{stdout}");
 
