@@ -155,8 +155,7 @@ fn two_processes_with_real_certificates() {
         .args(["--identity", "observer", "--headless", "--seconds", "1"])
         .output()
         .expect("runs");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "{stdout}");
+    let stdout = succeeded(&output);
     assert!(stdout.contains("our_role=observer"), "{stdout}");
 }
 
