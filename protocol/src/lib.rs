@@ -11,6 +11,7 @@ pub mod error;
 pub mod frame;
 pub mod link;
 pub mod messages;
+pub mod ros2;
 pub mod types;
 pub mod validate;
 

@@ -6,4 +6,5 @@
 #![allow(clippy::expect_used, clippy::panic, reason = "test harness")]
 
 pub mod quic;
+pub mod robot;
 pub mod sim;

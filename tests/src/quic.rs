@@ -30,7 +30,7 @@ pub struct TestFleet {
 
 impl TestFleet {
     /// A fresh CA and an agent on 127.0.0.1 with `config`.
-    pub fn start(config: SlaveConfig) -> TestFleet {
+    pub async fn start(config: SlaveConfig) -> TestFleet {
         let ca = CertificateAuthority::generate("test", 1).expect("CA");
         let ambulance = issue(&ca, Role::Ambulance, AMBULANCE);
         let agent = Agent::spawn(AgentOptions {
@@ -42,7 +42,11 @@ impl TestFleet {
                 ..config
             },
             link: LinkSettings::default(),
+            controller: Default::default(),
+            world: Default::default(),
+            data_plane: None,
         })
+        .await
         .expect("agent starts");
         TestFleet { ca, agent }
     }

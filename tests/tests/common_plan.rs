@@ -37,3 +37,24 @@ pub fn descent(id: u64) -> Plan {
         max_speed_m_per_s: 0.1,
     }
 }
+
+/// A landing plan the default simulated ambulance accepts: from the arm's home pose to the
+/// skin a little above the xiphoid of the default patient, checked like any console's.
+pub fn landing(id: u64) -> Plan {
+    use teleecho_slave_core::robot::ControllerConfig;
+    use teleecho_slave_sim::{World, WorldOptions};
+    let world = World::build(&WorldOptions::default()).expect("default world");
+    let landmarks = world.patient.landmarks().expect("landmarks");
+    let target = nalgebra::Point3::new(landmarks.xiphoid_m.x, landmarks.xiphoid_m.y + 0.05, 0.0);
+    let arm = teleecho_tests::robot::controller_arm(&world.robot);
+    teleecho_slave_sim::demo_plan::landing_plan(
+        id,
+        &world.view,
+        &arm,
+        &world.robot.arm_sample(),
+        target,
+        5.0,
+        &ControllerConfig::default().limits,
+    )
+    .expect("a reachable landing")
+}

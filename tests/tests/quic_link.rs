@@ -47,7 +47,7 @@ async fn expect_refused(options: teleecho_master::ConsoleOptions) -> ConsoleErro
 
 #[tokio::test]
 async fn a_console_certificate_connects_and_exchanges_heartbeats() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let mut console = connect(&fleet, Role::Console).await.expect("connected");
     let ack = console.hello_ack().expect("ack").clone();
     assert_eq!(ack.granted_role, Role::Console);
@@ -72,7 +72,7 @@ async fn a_console_certificate_connects_and_exchanges_heartbeats() {
 
 #[tokio::test]
 async fn a_missing_client_certificate_is_refused() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let error = expect_refused(fleet.console(None, MasterConfig::default())).await;
     // TLS alert 116: certificate_required.
     assert!(
@@ -89,7 +89,7 @@ async fn a_missing_client_certificate_is_refused() {
 
 #[tokio::test]
 async fn a_certificate_from_another_ca_is_refused() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let stranger = CertificateAuthority::generate("elsewhere", 1).expect("CA");
     let identity = issue(&stranger, Role::Console, "intruder");
     let error = expect_refused(fleet.console(Some(identity), MasterConfig::default())).await;
@@ -108,7 +108,7 @@ async fn a_certificate_from_another_ca_is_refused() {
 
 #[tokio::test]
 async fn an_expired_certificate_is_refused() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let now = time::OffsetDateTime::now_utc();
     let expired = fleet
         .ca
@@ -136,7 +136,7 @@ async fn an_expired_certificate_is_refused() {
 
 #[tokio::test]
 async fn an_ambulance_with_the_wrong_name_is_not_trusted() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let mut options = fleet.console(
         Some(fleet.identity(Role::Console, "console-test")),
         MasterConfig::default(),
@@ -153,7 +153,7 @@ async fn an_ambulance_with_the_wrong_name_is_not_trusted() {
 
 #[tokio::test]
 async fn an_observer_may_watch_but_not_command() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let mut exec = fleet.agent.subscribe_exec();
     let mut observer = connect(&fleet, Role::Observer)
         .await
@@ -196,7 +196,7 @@ async fn an_observer_may_watch_but_not_command() {
 
 #[tokio::test]
 async fn replayed_and_foreign_commands_are_refused_and_never_reach_execution() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let mut exec = fleet.agent.subscribe_exec();
     let mut raw = RawConsole::connect(
         fleet.agent.local_addr(),
@@ -206,7 +206,7 @@ async fn replayed_and_foreign_commands_are_refused_and_never_reach_execution() {
     )
     .await;
     let nonce = raw.ack.session_nonce;
-    let plan = common_plan::descent(1);
+    let plan = common_plan::landing(1);
     let hash = PlanHash::of(&plan).expect("hash");
     let answer = |seq: u64| {
         move |m: &Message| match m {
@@ -287,7 +287,7 @@ async fn replayed_and_foreign_commands_are_refused_and_never_reach_execution() {
 
 #[tokio::test]
 async fn the_ambulance_detects_a_silent_console_within_twice_the_timeout() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let mut raw = RawConsole::connect(
         fleet.agent.local_addr(),
         &fleet.ca.cert_der(),
@@ -343,7 +343,7 @@ async fn the_console_detects_a_hung_ambulance_within_twice_the_timeout() {
 
 #[tokio::test]
 async fn a_version_mismatch_is_refused_with_advice() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let identity = fleet.identity(Role::Console, "console-future");
     let session = MasterConfig {
         protocol_version: 99,
@@ -365,7 +365,7 @@ async fn a_version_mismatch_is_refused_with_advice() {
 
 #[tokio::test]
 async fn a_second_console_is_refused_while_one_commands() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let first = connect(&fleet, Role::Console).await.expect("first console");
     let second = fleet.identity(Role::Console, "console-second");
     let error = expect_refused(fleet.console(Some(second), MasterConfig::default())).await;
@@ -379,7 +379,7 @@ async fn a_second_console_is_refused_while_one_commands() {
 
 #[tokio::test]
 async fn hostile_bytes_close_only_that_connection() {
-    let fleet = TestFleet::start(SlaveConfig::default());
+    let fleet = TestFleet::start(SlaveConfig::default()).await;
     let mut raw = RawConsole::connect(
         fleet.agent.local_addr(),
         &fleet.ca.cert_der(),

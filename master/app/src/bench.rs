@@ -24,7 +24,8 @@ pub async fn link(iterations: usize, out: &mut impl Write) -> anyhow::Result<()>
         SlaveConfig::default(),
         MasterConfig::default(),
         LinkSettings::default(),
-    )?;
+    )
+    .await?;
     let connect_start = clock::now();
     let mut console = Console::connect(lb.console).await?;
     let handshake = connect_start.elapsed();

@@ -3,9 +3,11 @@
 
 use std::time::Duration;
 
+use anyhow::Context;
 use teleecho_link::{CertificateAuthority, IdentityRequest, LinkSettings};
 use teleecho_master_core::MasterConfig;
 use teleecho_protocol::Role;
+use teleecho_slave::sim::WorldOptions;
 use teleecho_slave::{Agent, AgentHandle, AgentOptions};
 use teleecho_slave_core::SlaveConfig;
 
@@ -22,10 +24,12 @@ pub struct Loopback {
     pub console: ConsoleOptions,
     /// The throwaway CA, to issue more identities (observers, tests).
     pub ca: CertificateAuthority,
+    /// The simulated ambulance the agent runs.
+    pub world: WorldOptions,
 }
 
 /// Starts a simulated ambulance on 127.0.0.1 (ephemeral port) with fresh certificates.
-pub fn start(
+pub async fn start(
     slave: SlaveConfig,
     session: MasterConfig,
     link: LinkSettings,
@@ -50,7 +54,11 @@ pub fn start(
             ..slave
         },
         link,
-    })?;
+        controller: Default::default(),
+        world: WorldOptions::default(),
+        data_plane: None,
+    })
+    .await?;
     let console = ConsoleOptions {
         remote: agent.local_addr(),
         ambulance: LOOPBACK_AMBULANCE.into(),
@@ -60,7 +68,12 @@ pub fn start(
         link,
         connect_timeout: Duration::from_secs(5),
     };
-    Ok(Loopback { agent, console, ca })
+    Ok(Loopback {
+        agent,
+        console,
+        ca,
+        world: WorldOptions::default(),
+    })
 }
 
 /// What the loopback exam did.
@@ -75,47 +88,29 @@ pub struct ExamSummary {
     pub auto_approved: bool,
 }
 
-/// The loopback exam as far as the foundation goes: read the arm's pose, propose a short
-/// descent above it, wait until the ambulance holds it, approve it, and see it accepted for
-/// execution. Target localisation and arc planning replace the fixed descent in the
-/// master-core issue; the robot loop that executes it comes in the robot-loop issue.
+/// The loopback exam until the master-core issue brings target localisation and arc
+/// planning: read the arm's state, plan a landing just above the xiphoid of the simulated
+/// patient with the ambulance's own simple planner (`teleecho_slave::sim::demo_plan`),
+/// propose it, wait until the ambulance holds it, approve it, follow the robot loop to
+/// contact and the force it settles at, then retract.
 pub async fn demo_exam(
     console: &mut crate::Console,
+    world: &WorldOptions,
     operator: &str,
     out: &mut impl std::io::Write,
 ) -> Result<ExamSummary, crate::ConsoleError> {
     use teleecho_master_core::MasterEvent;
-    use teleecho_protocol::{Plan, PlanId, Pose, Waypoint};
 
     const STEP: Duration = Duration::from_secs(5);
-    let start = console
+    let state = console
         .wait_for("the arm's state", STEP, |event| match event {
-            MasterEvent::RobotState(state) => Some(state.robot_base_from_probe_tip),
+            MasterEvent::RobotState(state) => Some(state),
             _ => None,
         })
         .await?;
-    let [x, y, z] = start.translation_m;
-    let above = Pose {
-        translation_m: [x, y, z - 0.05],
-        ..start
-    };
-    let plan = Plan {
-        plan_id: PlanId(1),
-        label: "loopback descent".into(),
-        waypoints: vec![
-            Waypoint {
-                time_from_start_s: 0.0,
-                robot_base_from_probe_tip: start,
-            },
-            Waypoint {
-                time_from_start_s: 1.0,
-                robot_base_from_probe_tip: above,
-            },
-        ],
-        robot_base_from_goal: above,
-        contact_force_n: 5.0,
-        max_speed_m_per_s: 0.1,
-    };
+    let plan = plan_landing(world, &state).map_err(|e| {
+        crate::ConsoleError::ProtocolViolation(format!("cannot plan the loopback landing: {e}"))
+    })?;
     let plan_id = plan.plan_id;
     let hash = console.act(|session, _| session.propose(plan))?;
     let _ = writeln!(out, "{plan_id} proposed, hash {hash}");
@@ -150,9 +145,118 @@ pub async fn demo_exam(
             crate::ConsoleError::ProtocolViolation(format!("approval refused: {reason}"))
         })?;
     let _ = writeln!(out, "{plan_id} accepted for execution by the ambulance");
+    follow_landing(console, out).await?;
     Ok(ExamSummary {
         plan_id,
         hash,
         auto_approved: true,
     })
+}
+
+/// The landing the loopback exam asks for, planned on the simulated patient the loopback
+/// ambulance runs (the same options, so the same body).
+fn plan_landing(
+    world: &WorldOptions,
+    state: &teleecho_protocol::RobotState,
+) -> anyhow::Result<teleecho_protocol::Plan> {
+    use teleecho_slave::sim::World;
+    use teleecho_slave_core::robot::pose::isometry_from_pose;
+    use teleecho_slave_core::robot::{ArmSample, ControllerConfig};
+
+    let world = World::build(world)?;
+    let landmarks = world
+        .patient
+        .landmarks()
+        .context("the loopback patient has no landmarks")?;
+    let target = nalgebra::Point3::new(landmarks.xiphoid_m.x, landmarks.xiphoid_m.y + 0.05, 0.0);
+    let now = ArmSample {
+        robot_base_from_probe_tip: isometry_from_pose(&state.robot_base_from_probe_tip),
+        tip_velocity_m_per_s: nalgebra::Vector3::zeros(),
+        joint_positions_rad: state.joint_positions_rad,
+        joint_velocities_rad_per_s: state.joint_velocities_rad_per_s,
+    };
+    let limits = ControllerConfig::default().limits;
+    let arm = teleecho_slave_core::robot::kinematics::Arm {
+        joint_margin_rad: limits.joint_margin_rad,
+        ..*world.robot.arm()
+    };
+    let mut plan = teleecho_slave::sim::demo_plan::landing_plan(
+        1,
+        &world.view,
+        &arm,
+        &now,
+        target,
+        5.0,
+        &limits,
+    )?;
+    plan.label = "loopback landing above the xiphoid".into();
+    Ok(plan)
+}
+
+/// Follows the approved landing: the modes the ambulance reports, the force it settles at,
+/// then a retraction.
+async fn follow_landing(
+    console: &mut crate::Console,
+    out: &mut impl std::io::Write,
+) -> Result<(), crate::ConsoleError> {
+    use teleecho_master_core::MasterEvent;
+    use teleecho_protocol::{CommandBody, ModeRequest, RequestedMode, RobotMode};
+
+    const LANDING: Duration = Duration::from_secs(40);
+    const HOLD: Duration = Duration::from_secs(3);
+    let mode_is = |wanted: RobotMode| {
+        move |event: MasterEvent| match event {
+            MasterEvent::Status(status) if status.mode == wanted => Some(Ok(())),
+            MasterEvent::Fault(fault) => Some(Err(fault)),
+            _ => None,
+        }
+    };
+    let refused = |fault: teleecho_protocol::Fault| {
+        crate::ConsoleError::ProtocolViolation(format!("the robot loop faulted: {}", fault.detail))
+    };
+    console
+        .wait_for(
+            "the probe to touch the skin",
+            LANDING,
+            mode_is(RobotMode::Contact),
+        )
+        .await?
+        .map_err(refused)?;
+    let _ = writeln!(out, "in contact; regulating the force");
+    // Median of the axial force the ambulance reports over a few seconds of contact.
+    let mut forces = Vec::new();
+    let until = teleecho_link::clock::now() + HOLD;
+    while teleecho_link::clock::now() < until {
+        let remaining = until.saturating_duration_since(teleecho_link::clock::now());
+        match console
+            .wait_for("a wrench sample", remaining, |event| match event {
+                MasterEvent::Wrench(w) => Some(w.force_n[2]),
+                _ => None,
+            })
+            .await
+        {
+            Ok(force_n) => forces.push(force_n),
+            Err(crate::ConsoleError::Timeout { .. }) => break,
+            Err(e) => return Err(e),
+        }
+    }
+    forces.sort_by(f64::total_cmp);
+    if let Some(median) = forces.get(forces.len() / 2) {
+        let _ = writeln!(
+            out,
+            "contact force {median:.2} N (median of {} samples, setpoint 5 N)",
+            forces.len()
+        );
+    }
+    console.act(|session, _| {
+        session.command(CommandBody::ModeRequest(ModeRequest {
+            mode: RequestedMode::Retract,
+        }))
+    })?;
+    console
+        .wait_for("the probe to retract", LANDING, mode_is(RobotMode::Holding))
+        .await?
+        .map_err(refused)?;
+    let _ = writeln!(out, "retracted to the entry pose; holding");
+    Ok(())
 }

@@ -75,13 +75,14 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     let mut out = std::io::stdout();
     let (options, agent) = match resolved.target {
         Target::Loopback => {
-            let lb = loopback::start(SlaveConfig::default(), resolved.session, resolved.link)?;
+            let lb =
+                loopback::start(SlaveConfig::default(), resolved.session, resolved.link).await?;
             writeln!(
                 out,
                 "loopback: simulated ambulance on {}",
                 lb.agent.local_addr()
             )?;
-            (lb.console, Some(lb.agent))
+            (lb.console, Some((lb.agent, lb.world)))
         }
         Target::Remote(options) => (options, None),
     };
@@ -99,8 +100,8 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
             ack.ambulance_id, ack.software_version, ack.granted_role
         )?;
     }
-    if agent.is_some() {
-        loopback::demo_exam(&mut console, &resolved.operator, &mut out).await?;
+    if let Some((_, world)) = &agent {
+        loopback::demo_exam(&mut console, world, &resolved.operator, &mut out).await?;
     }
     let health = tokio::select! {
         health = headless::run(&mut console, resolved.seconds, &mut out) => Some(health),
@@ -108,7 +109,7 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     };
     // Close cleanly either way, so the ambulance sees a session end, not a lost link.
     console.close().await;
-    if let Some(agent) = agent {
+    if let Some((agent, _)) = agent {
         agent.shutdown().await;
     }
     let Some(health) = health else {

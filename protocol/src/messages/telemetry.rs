@@ -122,6 +122,9 @@ pub enum FaultCode {
     ControllerOverrun,
     /// Tag 7: an emergency stop was triggered.
     EStop,
+    /// Tag 8: the robot loop refused an approved plan before moving (its own re-check of
+    /// limits, reach and clearance against its latest view failed).
+    PlanRefused,
 }
 
 impl Validate for RobotState {

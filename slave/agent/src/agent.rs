@@ -9,13 +9,18 @@ use quinn::{Connection, Endpoint, VarInt};
 use rustls::pki_types::CertificateDer;
 use teleecho_link::{Identity, LinkSettings, clock, server_config};
 use teleecho_protocol::{CloseCode, Message};
+use teleecho_protocol::{RobotState, WrenchSample};
+use teleecho_slave_core::robot::pose::pose_from_isometry;
+use teleecho_slave_core::robot::{Controller, ControllerConfig, RobotView};
 use teleecho_slave_core::{ExecRequest, Outgoing, SessionId, SlaveConfig, SlaveCore};
-use teleecho_slave_sim::SimArm;
+use teleecho_slave_sim::world::{World, WorldOptions};
 use tokio::sync::{broadcast, mpsc, watch};
 use tokio::task::JoinHandle;
 use tracing::{info, warn};
 
 use crate::connection::{self, CoreInput, WriterCommand};
+use crate::data_plane::{DataPlane, DataPlaneOptions, PublisherTask};
+use crate::robot_loop::{FromRobot, OUTBOX, RobotLoop, Telemetry, ToRobot};
 
 /// Messages queued per connection before it counts as too slow and is closed.
 pub(crate) const WRITER_QUEUE_LEN: usize = 256;
@@ -23,6 +28,10 @@ pub(crate) const WRITER_QUEUE_LEN: usize = 256;
 const CORE_QUEUE: usize = 1024;
 /// How often the arm's state goes out on the control link.
 const ROBOT_STATE_PERIOD: Duration = Duration::from_millis(100);
+/// How often the robot loop's watchdog is fed while the console in command is heard.
+const LINK_PULSE_PERIOD: Duration = Duration::from_millis(20);
+/// Telemetry samples queued towards zenoh before new ones are dropped.
+const TELEMETRY_QUEUE: usize = 512;
 
 /// Everything the agent needs to start.
 pub struct AgentOptions {
@@ -36,6 +45,12 @@ pub struct AgentOptions {
     pub core: SlaveConfig,
     /// QUIC transport settings.
     pub link: LinkSettings,
+    /// The robot loop's controller settings (limits, gains).
+    pub controller: ControllerConfig,
+    /// The simulated ambulance (patient, arm).
+    pub world: WorldOptions,
+    /// The zenoh data plane, if telemetry should go out on it.
+    pub data_plane: Option<DataPlaneOptions>,
 }
 
 /// A running agent.
@@ -70,8 +85,10 @@ impl AgentHandle {
 pub struct Agent;
 
 impl Agent {
-    /// Binds the endpoint and starts serving. Must be called inside a tokio runtime.
-    pub fn spawn(options: AgentOptions) -> anyhow::Result<AgentHandle> {
+    /// Binds the endpoint, builds the simulated ambulance, starts the robot loop thread
+    /// and (if configured) the zenoh data plane, and starts serving. Must be called inside
+    /// a tokio runtime.
+    pub async fn spawn(options: AgentOptions) -> anyhow::Result<AgentHandle> {
         let config = server_config(&options.ca, options.identity, &options.link)?;
         let endpoint = Endpoint::server(config, options.listen)?;
         let local_addr = endpoint.local_addr()?;
@@ -80,7 +97,38 @@ impl Agent {
         let (shutdown, shutdown_rx) = watch::channel(false);
         let (inputs_tx, inputs_rx) = mpsc::channel(CORE_QUEUE);
         let handshake_timeout = options.core.handshake_timeout;
-        let core = SlaveCore::new(options.core, clock::now());
+        let epoch = clock::now();
+        let core = SlaveCore::new(options.core, epoch);
+        let (telemetry, publisher) = match options.data_plane {
+            Some(data_plane) => {
+                let plane = DataPlane::open(data_plane).await?;
+                info!(keys = ?plane.keys(), "zenoh data plane open");
+                let (feed, task) = plane.spawn_publisher(TELEMETRY_QUEUE);
+                (Some(Telemetry { feed }), Some(task))
+            }
+            None => (None, None),
+        };
+        let World { robot, view, .. } = World::build(&options.world)?;
+        let view = Arc::new(view);
+        let arm = *robot.arm();
+        let controller_arm = teleecho_slave_core::robot::kinematics::Arm {
+            joint_margin_rad: options.controller.limits.joint_margin_rad,
+            ..arm
+        };
+        let limits = options.controller.limits.clone();
+        let mut controller = Controller::new(options.controller, controller_arm);
+        controller.set_surface(Arc::clone(&view));
+        let (from_robot_tx, from_robot) = mpsc::channel(OUTBOX);
+        let robot_loop =
+            RobotLoop::spawn(Box::new(robot), controller, from_robot_tx, telemetry, epoch)?;
+        let robot = RobotSide {
+            robot_loop,
+            from_robot,
+            arm: controller_arm,
+            limits,
+            view,
+            latest: None,
+        };
         tokio::spawn(accept_loop(endpoint.clone(), inputs_tx, handshake_timeout));
         let task = tokio::spawn(run_core(
             core,
@@ -88,6 +136,8 @@ impl Agent {
             inputs_rx,
             exec.clone(),
             shutdown_rx,
+            robot,
+            publisher,
         ));
         Ok(AgentHandle {
             local_addr,
@@ -95,6 +145,66 @@ impl Agent {
             shutdown,
             task,
         })
+    }
+}
+
+/// The core task's side of the robot loop.
+struct RobotSide {
+    robot_loop: RobotLoop,
+    from_robot: mpsc::Receiver<FromRobot>,
+    arm: teleecho_slave_core::robot::kinematics::Arm,
+    limits: teleecho_slave_core::robot::RobotLimits,
+    view: Arc<teleecho_slave_core::robot::surface::SurfaceView>,
+    latest: Option<FromRobot>,
+}
+
+impl RobotSide {
+    /// Takes in one report from the loop.
+    fn on_report(&mut self, core: &mut SlaveCore, report: FromRobot) {
+        match &report {
+            FromRobot::Event(event) => {
+                info!(?event, "robot loop");
+                core.on_controller_event(clock::now(), event);
+            }
+            FromRobot::Snapshot { arm, .. } => {
+                core.set_robot_view(RobotView {
+                    arm: self.arm,
+                    limits: self.limits.clone(),
+                    sample: arm.clone(),
+                    surface: Some(Arc::clone(&self.view)),
+                });
+                self.latest = Some(report);
+            }
+        }
+    }
+
+    /// The latest robot state and wrench as control-link messages.
+    fn telemetry(&self, measured_at_us: u64) -> Option<(RobotState, WrenchSample)> {
+        let Some(FromRobot::Snapshot {
+            status,
+            arm,
+            wrench,
+        }) = &self.latest
+        else {
+            return None;
+        };
+        let state = RobotState {
+            measured_at_us,
+            mode: status.mode,
+            robot_base_from_probe_tip: pose_from_isometry(&arm.robot_base_from_probe_tip),
+            joint_positions_rad: arm.joint_positions_rad,
+            joint_velocities_rad_per_s: arm.joint_velocities_rad_per_s,
+            active_plan: status.active_plan,
+        };
+        let finite = |v: &nalgebra::Vector3<f64>| -> [f64; 3] {
+            [v.x, v.y, v.z].map(|c| if c.is_finite() { c } else { 0.0 })
+        };
+        let sample = WrenchSample {
+            measured_at_us,
+            force_n: finite(&wrench.force_n),
+            torque_n_m: finite(&wrench.torque_n_m),
+        };
+        Some((state, sample))
     }
 }
 
@@ -118,10 +228,12 @@ async fn run_core(
     mut inputs: mpsc::Receiver<CoreInput>,
     exec: broadcast::Sender<ExecRequest>,
     mut shutdown: watch::Receiver<bool>,
+    mut robot: RobotSide,
+    publisher: Option<PublisherTask>,
 ) {
-    let arm = SimArm::new();
     let mut peers: BTreeMap<SessionId, Peer> = BTreeMap::new();
     let mut robot_state = tokio::time::interval(ROBOT_STATE_PERIOD);
+    let mut pulse = tokio::time::interval(LINK_PULSE_PERIOD);
     loop {
         let deadline = tokio::time::Instant::from_std(core.poll_timeout());
         tokio::select! {
@@ -141,16 +253,29 @@ async fn run_core(
                     None => break,
                 }
             }
+            report = robot.from_robot.recv() => match report {
+                Some(report) => robot.on_report(&mut core, report),
+                None => {
+                    warn!("the robot loop stopped");
+                    break;
+                }
+            },
             () = tokio::time::sleep_until(deadline) => core.handle_timeout(clock::now()),
             _ = robot_state.tick() => {
-                let now = clock::now();
-                let supervisor = core.supervisor();
-                let state = arm.state(core.link_time_us(now), supervisor.mode(), supervisor.active_plan());
-                core.broadcast(&Message::RobotState(state));
+                let at_us = core.link_time_us(clock::now());
+                if let Some((state, wrench)) = robot.telemetry(at_us) {
+                    core.broadcast(&Message::RobotState(state));
+                    core.broadcast(&Message::WrenchSample(wrench));
+                }
+            }
+            _ = pulse.tick() => {
+                if core.commander_alive() {
+                    robot.robot_loop.send(ToRobot::LinkAlive);
+                }
             }
             _ = shutdown.changed() => break,
         }
-        flush(&mut core, &mut peers, &exec);
+        flush(&mut core, &mut peers, &exec, &robot.robot_loop);
     }
     for (_, peer) in peers {
         peer.connection.close(
@@ -162,6 +287,12 @@ async fn run_core(
         VarInt::from_u32(CloseCode::Shutdown.code()),
         b"agent shutting down",
     );
+    robot.robot_loop.shutdown();
+    if let Some(publisher) = publisher
+        && let Err(e) = publisher.close().await
+    {
+        warn!(error = %e, "closing the data plane");
+    }
     endpoint.wait_idle().await;
 }
 
@@ -171,6 +302,7 @@ fn flush(
     core: &mut SlaveCore,
     peers: &mut BTreeMap<SessionId, Peer>,
     exec: &broadcast::Sender<ExecRequest>,
+    robot_loop: &RobotLoop,
 ) {
     while let Some(out) = core.poll_outgoing() {
         match out {
@@ -215,7 +347,8 @@ fn flush(
             ),
             other => info!(request = ?other, "to the robot loop"),
         }
-        // No receiver is fine: the robot loop (robot-loop issue) and monitors subscribe.
+        // The robot loop gets its own bounded queue; monitors and tests may tap a copy.
+        robot_loop.send(ToRobot::Exec(request.clone()));
         let _ = exec.send(request);
     }
 }

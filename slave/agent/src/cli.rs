@@ -10,9 +10,12 @@ use clap::Parser;
 use serde::Deserialize;
 use teleecho_link::{FleetFiles, LinkSettings, certified_peer};
 use teleecho_protocol::link::HeartbeatConfig;
+use teleecho_slave_core::robot::{ControllerConfig, RobotLimits};
 use teleecho_slave_core::{Envelope, SlaveConfig};
+use teleecho_slave_sim::{Breathing, PatientPose, PatientSource, WorldOptions};
 
 use crate::AgentOptions;
+use crate::data_plane::DataPlaneOptions;
 
 /// The TeleEcho ambulance agent: holds the robot and its safety limits, serves one
 /// commanding console and any number of observers over QUIC with mutual TLS.
@@ -48,6 +51,21 @@ pub struct SlaveArgs {
     /// Hard cap on the contact force a plan may ask for, newtons [default: 15, at most 20].
     #[arg(long, value_name = "N")]
     pub force_cap_n: Option<f64>,
+    /// Fleet name: the second chunk of every zenoh key (`teleecho/<fleet>/<ambulance>/...`)
+    /// [default: fleet].
+    #[arg(long, value_name = "NAME")]
+    pub fleet: Option<String>,
+    /// Simulated patient mesh: an OBJ file in metres in the supine bed frame (z up from the
+    /// bed, y towards the head, x the patient's left) [default: an average adult
+    /// synthesised from the vendored MakeHuman data].
+    #[arg(long, value_name = "FILE")]
+    pub patient: Option<PathBuf>,
+    /// Where the patient lies on the bed: `x,y,yaw_deg` (metres, metres, degrees).
+    #[arg(long, value_name = "X,Y,YAW_DEG", allow_hyphen_values = true)]
+    pub patient_pose: Option<String>,
+    /// The simulated patient does not breathe.
+    #[arg(long)]
+    pub no_breathing: bool,
 }
 
 /// The config file: every field optional, same meaning as the flag of the same name.
@@ -72,6 +90,14 @@ pub struct SlaveFile {
     pub force_cap_n: Option<f64>,
     /// Longest approval validity accepted, seconds [default: 30].
     pub max_approval_validity_s: Option<f64>,
+    /// See `--fleet`.
+    pub fleet: Option<String>,
+    /// See `--patient`.
+    pub patient: Option<PathBuf>,
+    /// See `--patient-pose`.
+    pub patient_pose: Option<String>,
+    /// See `--no-breathing`.
+    pub no_breathing: Option<bool>,
 }
 
 impl SlaveFile {
@@ -157,6 +183,42 @@ impl SlaveArgs {
             Some(s) => bail!("max_approval_validity_s must be in (0, 300] seconds, got {s}"),
             None => defaults.max_approval_validity,
         };
+        let controller = ControllerConfig {
+            limits: RobotLimits::from_envelope(&envelope),
+            ..ControllerConfig::default()
+        };
+        let world = WorldOptions {
+            patient: match self.patient.or(file.patient) {
+                Some(path) => PatientSource::Obj(path),
+                None => WorldOptions::default().patient,
+            },
+            pose: match self.patient_pose.or(file.patient_pose) {
+                Some(text) => parse_patient_pose(&text)?,
+                None => PatientPose::default(),
+            },
+            breathing: if self.no_breathing || file.no_breathing.unwrap_or(false) {
+                Breathing::off()
+            } else {
+                Breathing::default()
+            },
+            ..WorldOptions::default()
+        };
+        let zenoh_listen = self.zenoh_listen.or(file.zenoh_listen);
+        let zenoh_connect = self.zenoh_connect.or(file.zenoh_connect);
+        let data_plane = if zenoh_listen.is_some() || zenoh_connect.is_some() {
+            let mut options = DataPlaneOptions::new(
+                self.fleet
+                    .or(file.fleet)
+                    .unwrap_or_else(|| DEFAULT_FLEET.into()),
+                me.name.clone(),
+            );
+            options.listen.extend(zenoh_listen.clone());
+            options.connect.extend(zenoh_connect.clone());
+            options.keys()?;
+            Some(options)
+        } else {
+            None
+        };
         Ok(Resolved {
             options: AgentOptions {
                 listen,
@@ -170,11 +232,44 @@ impl SlaveArgs {
                     ..defaults
                 },
                 link: LinkSettings::default(),
+                controller,
+                world,
+                data_plane,
             },
-            zenoh_listen: self.zenoh_listen.or(file.zenoh_listen),
-            zenoh_connect: self.zenoh_connect.or(file.zenoh_connect),
+            zenoh_listen,
+            zenoh_connect,
         })
     }
+}
+
+/// Fleet name used when none is given.
+pub const DEFAULT_FLEET: &str = "fleet";
+
+/// Parses `--patient-pose x,y,yaw_deg`.
+pub fn parse_patient_pose(text: &str) -> anyhow::Result<PatientPose> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [x, y, yaw_deg] = parts.as_slice() else {
+        bail!("--patient-pose wants x,y,yaw_deg (three numbers), got {text:?}");
+    };
+    let number = |what: &str, s: &str| -> anyhow::Result<f64> {
+        let v: f64 = s
+            .parse()
+            .with_context(|| format!("--patient-pose {what} {s:?} is not a number"))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            bail!("--patient-pose {what} must be finite")
+        }
+    };
+    let (x_m, y_m, yaw_deg) = (number("x", x)?, number("y", y)?, number("yaw", yaw_deg)?);
+    if x_m.abs() > 0.5 || y_m.abs() > 1.0 {
+        bail!("--patient-pose puts the patient off the bed: x within 0.5 m, y within 1 m");
+    }
+    Ok(PatientPose {
+        x_m,
+        y_m,
+        yaw_rad: yaw_deg.to_radians(),
+    })
 }
 
 fn millis(value: Option<u64>, default: Duration) -> Duration {

@@ -7,5 +7,11 @@
 mod agent;
 pub mod cli;
 mod connection;
+pub mod data_plane;
+mod loop_stats;
+pub mod robot_loop;
 
 pub use agent::{Agent, AgentHandle, AgentOptions};
+/// The simulated ambulance (bodies, arm, tissue, the simple landing planner), for loopback
+/// consoles that need to know what the simulated ambulance runs.
+pub use teleecho_slave_sim as sim;

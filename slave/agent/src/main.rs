@@ -13,10 +13,10 @@ async fn main() -> anyhow::Result<()> {
         )
         .init();
     let resolved = SlaveArgs::parse().resolve()?;
-    if let Some(endpoint) = resolved.zenoh_listen.or(resolved.zenoh_connect) {
-        warn!(%endpoint, "the zenoh data plane (point clouds, telemetry) is not built yet; control link only");
+    if resolved.options.data_plane.is_none() {
+        warn!("no --zenoh-listen or --zenoh-connect: telemetry stays on the control link only");
     }
-    let agent = Agent::spawn(resolved.options)?;
+    let agent = Agent::spawn(resolved.options).await?;
     info!(addr = %agent.local_addr(), "ambulance agent running; Ctrl-C to stop");
     tokio::signal::ctrl_c().await?;
     info!("shutting down");

@@ -14,6 +14,7 @@ use tracing::{info, warn};
 use crate::config::SlaveConfig;
 use crate::exec::ExecRequest;
 use crate::gate::CommandGate;
+use crate::robot::{ControllerEvent, RobotView};
 use crate::supervisor::Supervisor;
 
 /// The shell's handle for one connection. Chosen by the shell, unique while it lives.
@@ -275,6 +276,65 @@ impl SlaveCore {
                 message: message.clone(),
             });
         }
+    }
+
+    /// The ambulance's own emergency stop button was pressed: stop, latch, tell everyone.
+    pub fn local_estop(&mut self, now: Instant, reason: &str) {
+        self.supervisor.local_estop(reason, &mut self.exec);
+        let fault = Fault {
+            at_us: self.link_time_us(now),
+            code: FaultCode::EStop,
+            detail: truncate_text(&format!("ambulance emergency stop: {reason}")),
+        };
+        self.broadcast(&Message::Fault(fault));
+        self.broadcast_status(now);
+    }
+
+    /// The ambulance's own emergency stop was released; the robot holds.
+    pub fn local_estop_clear(&mut self, now: Instant) {
+        self.supervisor.local_estop_clear(&mut self.exec);
+        self.broadcast_status(now);
+    }
+
+    /// Whether a console is in command and heard: the robot loop's watchdog is fed only
+    /// while this holds.
+    pub fn commander_alive(&self) -> bool {
+        self.commander.is_some() && !self.supervisor.link_lost()
+    }
+
+    /// Hands the supervisor the robot side's latest state, so proposals and approvals are
+    /// checked as the robot loop will check them (see [`Supervisor::set_robot_view`]).
+    pub fn set_robot_view(&mut self, view: RobotView) {
+        self.supervisor.set_robot_view(view);
+    }
+
+    /// Something happened in the robot loop: the supervisor learns the real mode and
+    /// which plans ended, and every session hears faults and refusals at once.
+    pub fn on_controller_event(&mut self, now: Instant, event: &ControllerEvent) {
+        self.supervisor.on_controller_event(event);
+        let at_us = self.link_time_us(now);
+        match event {
+            ControllerEvent::Fault { code, detail } => {
+                let fault = Fault {
+                    at_us,
+                    code: *code,
+                    detail: truncate_text(detail),
+                };
+                self.broadcast(&Message::Fault(fault));
+            }
+            ControllerEvent::PlanRefused { plan_id, detail } => {
+                let fault = Fault {
+                    at_us,
+                    code: FaultCode::PlanRefused,
+                    detail: truncate_text(&format!("{plan_id} refused before motion: {detail}")),
+                };
+                self.broadcast(&Message::Fault(fault));
+            }
+            ControllerEvent::ModeChanged { .. }
+            | ControllerEvent::PlanEnded { .. }
+            | ControllerEvent::Landed { .. } => {}
+        }
+        self.broadcast_status(now);
     }
 
     /// The status every session sees.

@@ -13,6 +13,7 @@ mod core;
 mod envelope;
 mod exec;
 mod gate;
+pub mod robot;
 mod supervisor;
 
 pub use crate::core::{Outgoing, PeerIdentity, SessionId, SlaveCore};

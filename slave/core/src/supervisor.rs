@@ -15,6 +15,7 @@ use teleecho_protocol::validate::truncate_text;
 
 use crate::envelope::Envelope;
 use crate::exec::{ApprovedPlan, ExecRequest};
+use crate::robot::{ControllerEvent, RobotView, check_plan};
 
 /// How many consumed plan hashes are remembered to refuse a second approval of the same plan.
 const CONSUMED_MEMORY: usize = 256;
@@ -32,10 +33,14 @@ pub struct Supervisor {
     max_approval_validity: Duration,
     mode: RobotMode,
     estop_reason: Option<String>,
+    /// Whether the latched e-stop came from the ambulance itself (its button), which only
+    /// the ambulance can release.
+    estop_local: bool,
     proposal: Option<Proposal>,
     active: Option<PlanId>,
     consumed: VecDeque<PlanHash>,
     link_lost: bool,
+    robot: Option<RobotView>,
 }
 
 impl Supervisor {
@@ -46,10 +51,12 @@ impl Supervisor {
             max_approval_validity,
             mode: RobotMode::Idle,
             estop_reason: None,
+            estop_local: false,
             proposal: None,
             active: None,
             consumed: VecDeque::new(),
             link_lost: false,
+            robot: None,
         }
     }
 
@@ -88,6 +95,13 @@ impl Supervisor {
                 Ok(())
             }
             CommandBody::EStopClear => {
+                if self.estop_local {
+                    return Err(NackReason::InvalidState {
+                        detail:
+                            "the ambulance's own emergency stop is released only at the ambulance"
+                                .into(),
+                    });
+                }
                 if self.estop_reason.take().is_some() {
                     self.mode = RobotMode::Holding;
                     exec.push_back(ExecRequest::EStopClear);
@@ -95,6 +109,27 @@ impl Supervisor {
                 Ok(())
             }
             CommandBody::ModeRequest(ModeRequest { mode }) => self.request_mode(mode, exec),
+        }
+    }
+
+    /// The ambulance's own emergency stop (a button beside the bed): latches like a
+    /// console's, but only [`Supervisor::local_estop_clear`] releases it.
+    pub fn local_estop(&mut self, reason: &str, exec: &mut VecDeque<ExecRequest>) {
+        self.stop_plans();
+        self.mode = RobotMode::EStop;
+        self.estop_reason = Some(reason.to_owned());
+        self.estop_local = true;
+        exec.push_back(ExecRequest::EStop {
+            reason: format!("ambulance: {reason}"),
+        });
+    }
+
+    /// Releases the ambulance's own emergency stop; the robot holds, nothing moves.
+    pub fn local_estop_clear(&mut self, exec: &mut VecDeque<ExecRequest>) {
+        if self.estop_local && self.estop_reason.take().is_some() {
+            self.estop_local = false;
+            self.mode = RobotMode::Holding;
+            exec.push_back(ExecRequest::EStopClear);
         }
     }
 
@@ -126,6 +161,33 @@ impl Supervisor {
     pub fn on_console_attached(&mut self, exec: &mut VecDeque<ExecRequest>) {
         self.consumed.clear();
         self.on_link_restored(exec);
+    }
+
+    /// The robot loop's latest state and the slave's own view of the patient. Once set,
+    /// every proposal and every approval is checked against it as the loop itself will
+    /// check it before the first tick (reach, joint limits, clearance above the patient,
+    /// where the probe is now), so a plan the loop would refuse is refused here with the
+    /// reason. Without it (no robot attached) only the envelope is checked.
+    pub fn set_robot_view(&mut self, view: RobotView) {
+        self.robot = Some(view);
+    }
+
+    /// What the robot loop reported: its real mode, and plans it refused or ended.
+    pub fn on_controller_event(&mut self, event: &ControllerEvent) {
+        match event {
+            ControllerEvent::ModeChanged { mode } => {
+                if self.estop_reason.is_none() {
+                    self.mode = *mode;
+                }
+            }
+            ControllerEvent::PlanRefused { plan_id, .. }
+            | ControllerEvent::PlanEnded { plan_id } => {
+                if self.active == Some(*plan_id) {
+                    self.active = None;
+                }
+            }
+            ControllerEvent::Fault { .. } | ControllerEvent::Landed { .. } => {}
+        }
     }
 
     /// Whether the console in command is currently lost (or none is attached).
@@ -166,6 +228,7 @@ impl Supervisor {
             .map_err(|violation| NackReason::OutsideEnvelope {
                 detail: truncate_text(&violation.to_string()),
             })?;
+        self.check_with_robot(&plan)?;
         let hash = PlanHash::of(&plan).map_err(|e| NackReason::InvalidState {
             detail: format!("cannot hash plan: {e}"),
         })?;
@@ -209,6 +272,7 @@ impl Supervisor {
                 max_validity_ms: max_validity_us / 1000,
             });
         }
+        self.check_with_robot(&proposal.plan)?;
         let Some(proposal) = self.proposal.take() else {
             return Err(NackReason::UnknownPlan {
                 plan_id: approval.plan_id,
@@ -261,6 +325,23 @@ impl Supervisor {
             }
         }
         Ok(())
+    }
+
+    fn check_with_robot(&self, plan: &Plan) -> Result<(), NackReason> {
+        let Some(view) = &self.robot else {
+            return Ok(());
+        };
+        check_plan(
+            plan,
+            &view.limits,
+            &view.arm,
+            view.surface.as_deref(),
+            &view.sample,
+        )
+        .map(|_| ())
+        .map_err(|refusal| NackReason::OutsideEnvelope {
+            detail: truncate_text(&refusal.to_string()),
+        })
     }
 
     fn stop_plans(&mut self) {

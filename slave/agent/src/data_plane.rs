@@ -1,0 +1,677 @@
+//! The agent's zenoh data plane for telemetry (docs/wire.md, "Data plane (zenoh)").
+//!
+//! [`DataPlane::open`] opens a zenoh peer session, declares a liveliness token at
+//! `teleecho/<fleet>/<ambulance>` and one publisher per telemetry stream:
+//!
+//! | key expression | payload |
+//! |---|---|
+//! | `teleecho/<fleet>/<ambulance>/probe_pose` | [`PoseStamped`] as little-endian CDR |
+//! | `teleecho/<fleet>/<ambulance>/wrench` | [`WrenchStamped`] as little-endian CDR |
+//!
+//! The robot loop (a plain thread at 1 kHz) must never wait on the network, so it does not
+//! touch zenoh: [`DataPlane::spawn_publisher`] moves the session into a tokio task and hands
+//! back a [`TelemetryFeed`], whose [`try_publish`](TelemetryFeed::try_publish) puts a
+//! sample on a bounded queue or, if the queue is full, drops and counts it. The task encodes
+//! CDR and puts it on zenoh with congestion control `Drop`, so a slow network drops samples
+//! instead of stalling the task or the loop. Telemetry is latest-value: a dropped sample is
+//! superseded by the next one a millisecond later.
+//!
+//! Priority: both streams use [`Priority::InteractiveHigh`]: they are small (76–84 bytes)
+//! and feed the operator's force and pose displays, so latency matters more than
+//! throughput. `RealTime` is left free for anything safety-related that may later travel
+//! over zenoh, and bulk data (point clouds) is meant to use `Data` or lower so a large
+//! cloud never queues ahead of a wrench. The control link (commands, approvals) does not
+//! use zenoh at all.
+//!
+//! Express is **off**. zenoh batches opportunistically: on an idle link a sample is sent
+//! at once, so at 1 kHz the latency is the same as with express (median about 0.2 ms on
+//! loopback, measured), but a burst (the task catching up after a stall) is coalesced into
+//! one batch. With express each sample takes a whole transmit batch, zenoh keeps only two
+//! per priority, and in the same measurement bursts of 200 samples lost 4–17% to the Drop
+//! policy (none without express).
+
+use std::fmt;
+use std::str::FromStr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use teleecho_protocol::ros2::{CdrError, PoseStamped, WrenchStamped};
+use tokio::sync::{mpsc, oneshot};
+use tokio::task::JoinHandle;
+use tracing::{debug, info, warn};
+use zenoh::bytes::Encoding;
+use zenoh::config::EndPoint;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::{Config, Session};
+
+/// First chunk of every TeleEcho key expression.
+pub const KEY_PREFIX: &str = "teleecho";
+
+/// Last chunk of the probe pose key: `teleecho/<fleet>/<ambulance>/probe_pose`.
+pub const PROBE_POSE_CHUNK: &str = "probe_pose";
+
+/// Last chunk of the wrench key: `teleecho/<fleet>/<ambulance>/wrench`.
+pub const WRENCH_CHUNK: &str = "wrench";
+
+/// Priority of both telemetry publishers (see the module docs for why).
+pub const TELEMETRY_PRIORITY: Priority = Priority::InteractiveHigh;
+
+/// Why the data plane could not be configured, opened or run.
+#[derive(Debug, thiserror::Error)]
+pub enum DataPlaneError {
+    /// The fleet or ambulance name cannot be a key-expression chunk.
+    #[error("{what} {value:?} cannot be a key-expression chunk: {reason}")]
+    BadName {
+        /// `"fleet"` or `"ambulance"`.
+        what: &'static str,
+        /// The name given.
+        value: String,
+        /// What is wrong with it.
+        reason: &'static str,
+    },
+    /// An endpoint is not a zenoh endpoint (`tcp/host:port`, `udp/host:port`, ...).
+    #[error("bad zenoh endpoint {endpoint:?}: {reason}")]
+    BadEndpoint {
+        /// The endpoint given.
+        endpoint: String,
+        /// zenoh's reason.
+        reason: String,
+    },
+    /// No listen or connect endpoint and multicast scouting off: the session could never
+    /// reach a console.
+    #[error("the zenoh data plane needs a listen or connect endpoint (or multicast scouting)")]
+    NoEndpoints,
+    /// zenoh refused the configuration built from the options.
+    #[error("zenoh configuration {key}: {reason}")]
+    Config {
+        /// The configuration key being set.
+        key: &'static str,
+        /// zenoh's reason.
+        reason: String,
+    },
+    /// A zenoh operation failed.
+    #[error("zenoh {operation}: {source}")]
+    Zenoh {
+        /// What was being done, e.g. `open` or `declare publisher`.
+        operation: &'static str,
+        /// zenoh's error.
+        source: zenoh::Error,
+    },
+    /// A sample could not be encoded (non-finite value, bad frame id).
+    #[error("telemetry sample not encodable: {0}")]
+    Encode(#[from] CdrError),
+    /// The publisher task panicked or was cancelled.
+    #[error("data plane publisher task failed: {0}")]
+    Task(String),
+}
+
+fn zenoh_error(operation: &'static str) -> impl FnOnce(zenoh::Error) -> DataPlaneError {
+    move |source| DataPlaneError::Zenoh { operation, source }
+}
+
+/// How to open the data plane.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DataPlaneOptions {
+    /// zenoh endpoints to listen on, e.g. `tcp/0.0.0.0:7447`. Nothing else is listened on
+    /// (zenoh's default `tcp/[::]:0` is replaced).
+    pub listen: Vec<String>,
+    /// zenoh endpoints (routers or peers) to connect to, e.g. `tcp/router.example:7447`.
+    /// zenoh keeps retrying in the background if one is down.
+    pub connect: Vec<String>,
+    /// Whether to discover peers by UDP multicast scouting. Off by default: an ambulance
+    /// on a shared network should reach only the endpoints it was given.
+    pub multicast_scouting: bool,
+    /// The fleet name: the second key chunk.
+    pub fleet: String,
+    /// This ambulance's name: the third key chunk.
+    pub ambulance: String,
+}
+
+impl DataPlaneOptions {
+    /// Options with no endpoints and multicast scouting off.
+    pub fn new(fleet: impl Into<String>, ambulance: impl Into<String>) -> DataPlaneOptions {
+        DataPlaneOptions {
+            listen: Vec::new(),
+            connect: Vec::new(),
+            multicast_scouting: false,
+            fleet: fleet.into(),
+            ambulance: ambulance.into(),
+        }
+    }
+
+    /// The key expressions these options give (validates the names).
+    pub fn keys(&self) -> Result<DataPlaneKeys, DataPlaneError> {
+        DataPlaneKeys::new(&self.fleet, &self.ambulance)
+    }
+
+    /// The zenoh configuration: peer mode, exactly the listen and connect endpoints given,
+    /// multicast scouting as set (gossip scouting stays at zenoh's default, on).
+    pub fn zenoh_config(&self) -> Result<Config, DataPlaneError> {
+        if self.listen.is_empty() && self.connect.is_empty() && !self.multicast_scouting {
+            return Err(DataPlaneError::NoEndpoints);
+        }
+        let listen = endpoints_json(&self.listen)?;
+        let connect = endpoints_json(&self.connect)?;
+        let multicast = if self.multicast_scouting {
+            "true"
+        } else {
+            "false"
+        };
+        let mut config = Config::default();
+        for (key, value) in [
+            ("mode", "\"peer\""),
+            ("scouting/multicast/enabled", multicast),
+            ("listen/endpoints", listen.as_str()),
+            ("connect/endpoints", connect.as_str()),
+        ] {
+            config
+                .insert_json5(key, value)
+                .map_err(|e| DataPlaneError::Config {
+                    key,
+                    reason: e.to_string(),
+                })?;
+        }
+        Ok(config)
+    }
+}
+
+/// Validates each endpoint and renders the list as a JSON array of strings.
+fn endpoints_json(endpoints: &[String]) -> Result<String, DataPlaneError> {
+    let mut json = String::from("[");
+    for (i, endpoint) in endpoints.iter().enumerate() {
+        EndPoint::from_str(endpoint).map_err(|e| DataPlaneError::BadEndpoint {
+            endpoint: endpoint.clone(),
+            reason: e.to_string(),
+        })?;
+        if i > 0 {
+            json.push(',');
+        }
+        push_json_string(&mut json, endpoint);
+    }
+    json.push(']');
+    Ok(json)
+}
+
+fn push_json_string(json: &mut String, s: &str) {
+    json.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => json.push_str("\\\""),
+            '\\' => json.push_str("\\\\"),
+            c if u32::from(c) < 0x20 => json.push_str(&format!("\\u{:04x}", u32::from(c))),
+            c => json.push(c),
+        }
+    }
+    json.push('"');
+}
+
+/// The data plane's key expressions for one ambulance.
+///
+/// `fleet` and `ambulance` must each be one key-expression chunk: non-empty, without `/`,
+/// the wildcards `*` and `$`, the reserved `?` and `#`, and not starting with `@`
+/// (zenoh's verbatim chunks).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DataPlaneKeys {
+    /// `teleecho/<fleet>/<ambulance>`: the liveliness token. A console lists the
+    /// ambulances online with a liveliness get (or subscriber) on
+    /// [`fleet_ambulances`](Self::fleet_ambulances), `teleecho/<fleet>/*`.
+    pub liveliness: String,
+    /// `teleecho/<fleet>/<ambulance>/probe_pose`.
+    pub probe_pose: String,
+    /// `teleecho/<fleet>/<ambulance>/wrench`.
+    pub wrench: String,
+}
+
+impl DataPlaneKeys {
+    /// The keys for `ambulance` in `fleet`, after validating both names.
+    pub fn new(fleet: &str, ambulance: &str) -> Result<DataPlaneKeys, DataPlaneError> {
+        check_chunk("fleet", fleet)?;
+        check_chunk("ambulance", ambulance)?;
+        let liveliness = format!("{KEY_PREFIX}/{fleet}/{ambulance}");
+        Ok(DataPlaneKeys {
+            probe_pose: format!("{liveliness}/{PROBE_POSE_CHUNK}"),
+            wrench: format!("{liveliness}/{WRENCH_CHUNK}"),
+            liveliness,
+        })
+    }
+
+    /// `teleecho/<fleet>/*`: matches the liveliness token of every ambulance in `fleet`
+    /// (and nothing else: `*` spans one chunk).
+    pub fn fleet_ambulances(fleet: &str) -> Result<String, DataPlaneError> {
+        check_chunk("fleet", fleet)?;
+        Ok(format!("{KEY_PREFIX}/{fleet}/*"))
+    }
+}
+
+fn check_chunk(what: &'static str, value: &str) -> Result<(), DataPlaneError> {
+    let reason = if value.is_empty() {
+        "empty"
+    } else if value.contains('/') {
+        "contains '/'"
+    } else if value.contains(['*', '$']) {
+        "contains a wildcard ('*' or '$')"
+    } else if value.contains(['?', '#']) {
+        "contains '?' or '#' (reserved by zenoh)"
+    } else if value.starts_with('@') {
+        "starts with '@' (a zenoh verbatim chunk)"
+    } else {
+        return Ok(());
+    };
+    Err(DataPlaneError::BadName {
+        what,
+        value: value.to_owned(),
+        reason,
+    })
+}
+
+/// One telemetry sample for the data plane.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TelemetrySample {
+    /// The probe tip pose in the robot base frame, for `.../probe_pose`.
+    ProbePose(PoseStamped),
+    /// The force/torque at the probe tip, for `.../wrench`.
+    Wrench(WrenchStamped),
+}
+
+/// An open data plane: a zenoh session, the liveliness token and the telemetry publishers.
+pub struct DataPlane {
+    session: Session,
+    token: LivelinessToken,
+    probe_pose: Publisher<'static>,
+    wrench: Publisher<'static>,
+    keys: DataPlaneKeys,
+}
+
+impl fmt::Debug for DataPlane {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("DataPlane")
+            .field("zid", &self.session.zid())
+            .field("keys", &self.keys)
+            .finish_non_exhaustive()
+    }
+}
+
+impl DataPlane {
+    /// Opens the zenoh session, declares the liveliness token and the publishers.
+    ///
+    /// Fails on bad options, or if zenoh cannot listen on an endpoint. An unreachable
+    /// connect endpoint is not an error: zenoh keeps retrying it.
+    pub async fn open(options: DataPlaneOptions) -> Result<DataPlane, DataPlaneError> {
+        let keys = options.keys()?;
+        let config = options.zenoh_config()?;
+        let session = zenoh::open(config).await.map_err(zenoh_error("open"))?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.liveliness.clone())
+            .await
+            .map_err(zenoh_error("declare liveliness token"))?;
+        let probe_pose =
+            declare_telemetry_publisher(&session, keys.probe_pose.clone(), PoseStamped::TYPE_NAME)
+                .await?;
+        let wrench =
+            declare_telemetry_publisher(&session, keys.wrench.clone(), WrenchStamped::TYPE_NAME)
+                .await?;
+        info!(zid = %session.zid(), key = %keys.liveliness, listen = ?options.listen,
+            connect = ?options.connect, "zenoh data plane open");
+        Ok(DataPlane {
+            session,
+            token,
+            probe_pose,
+            wrench,
+            keys,
+        })
+    }
+
+    /// The key expressions in use.
+    pub fn keys(&self) -> &DataPlaneKeys {
+        &self.keys
+    }
+
+    /// The zenoh session, for publishers declared elsewhere (e.g. point clouds).
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+
+    /// Encodes one sample and puts it on zenoh. Never waits on a congested network (the
+    /// publishers drop instead), but allocates the encoded payload: the robot loop uses a
+    /// [`TelemetryFeed`] instead.
+    pub async fn publish(&self, sample: &TelemetrySample) -> Result<(), DataPlaneError> {
+        let (publisher, payload) = match sample {
+            TelemetrySample::ProbePose(pose) => (&self.probe_pose, pose.encode_cdr()?),
+            TelemetrySample::Wrench(wrench) => (&self.wrench, wrench.encode_cdr()?),
+        };
+        publisher
+            .put(payload)
+            .await
+            .map_err(zenoh_error("put telemetry"))
+    }
+
+    /// Moves the data plane into a tokio task fed by a queue of `capacity` samples
+    /// (at least 1) and returns the feed for the robot loop and the task's handle.
+    ///
+    /// The task ends, closing the data plane as [`close`](Self::close) does, when
+    /// [`PublisherTask::close`] is called, when the `PublisherTask` is dropped, or when every
+    /// [`TelemetryFeed`] clone is dropped. Samples still queued then are discarded.
+    ///
+    /// Call from inside a tokio runtime (the task is started with `tokio::spawn`).
+    pub fn spawn_publisher(self, capacity: usize) -> (TelemetryFeed, PublisherTask) {
+        let (tx, rx) = mpsc::channel(capacity.max(1));
+        let (shutdown_tx, shutdown_rx) = oneshot::channel();
+        let counters = Arc::new(FeedCounters::default());
+        let feed = TelemetryFeed {
+            tx,
+            counters: Arc::clone(&counters),
+        };
+        let join = tokio::spawn(self.run(rx, shutdown_rx, counters));
+        (
+            feed,
+            PublisherTask {
+                shutdown: Some(shutdown_tx),
+                join,
+            },
+        )
+    }
+
+    async fn run(
+        self,
+        mut rx: mpsc::Receiver<TelemetrySample>,
+        mut shutdown: oneshot::Receiver<()>,
+        counters: Arc<FeedCounters>,
+    ) -> Result<(), DataPlaneError> {
+        loop {
+            let sample = tokio::select! {
+                biased;
+                _ = &mut shutdown => break,
+                sample = rx.recv() => match sample {
+                    Some(sample) => sample,
+                    None => break,
+                },
+            };
+            match self.publish(&sample).await {
+                Ok(()) => {
+                    counters.published.fetch_add(1, Ordering::Relaxed);
+                }
+                Err(DataPlaneError::Encode(error)) => {
+                    let n = counters.rejected.fetch_add(1, Ordering::Relaxed) + 1;
+                    // Logs the 1st, 2nd, 4th, 8th... so a stuck sensor cannot flood the log.
+                    if n.is_power_of_two() {
+                        warn!(%error, rejected = n, "telemetry sample not published");
+                    }
+                }
+                Err(error) => {
+                    let n = counters.failed.fetch_add(1, Ordering::Relaxed) + 1;
+                    if n.is_power_of_two() {
+                        warn!(%error, failed = n, "zenoh put failed");
+                    }
+                }
+            }
+        }
+        debug!(
+            published = counters.published.load(Ordering::Relaxed),
+            dropped = counters.dropped.load(Ordering::Relaxed),
+            "telemetry publisher stopping"
+        );
+        self.close().await
+    }
+
+    /// Undeclares the liveliness token (consoles watching `teleecho/<fleet>/*` see the
+    /// ambulance go), then closes the session, which undeclares the publishers. The session
+    /// is closed even if the undeclaration fails; the first error is returned.
+    pub async fn close(self) -> Result<(), DataPlaneError> {
+        let DataPlane {
+            session,
+            token,
+            probe_pose,
+            wrench,
+            keys,
+        } = self;
+        let undeclared = token
+            .undeclare()
+            .await
+            .map_err(zenoh_error("undeclare liveliness token"));
+        drop((probe_pose, wrench));
+        let closed = session.close().await.map_err(zenoh_error("close"));
+        info!(key = %keys.liveliness, "zenoh data plane closed");
+        undeclared.and(closed)
+    }
+}
+
+async fn declare_telemetry_publisher(
+    session: &Session,
+    key: String,
+    type_name: &'static str,
+) -> Result<Publisher<'static>, DataPlaneError> {
+    session
+        .declare_publisher(key)
+        .encoding(Encoding::APPLICATION_CDR.with_schema(type_name))
+        .congestion_control(CongestionControl::Drop)
+        .priority(TELEMETRY_PRIORITY)
+        .express(false)
+        .await
+        .map_err(zenoh_error("declare publisher"))
+}
+
+#[derive(Debug, Default)]
+struct FeedCounters {
+    published: AtomicU64,
+    dropped: AtomicU64,
+    rejected: AtomicU64,
+    failed: AtomicU64,
+}
+
+/// Counts of what happened to the samples offered to a [`TelemetryFeed`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FeedStats {
+    /// Put on zenoh.
+    pub published: u64,
+    /// Not queued: the queue was full or the publisher task had ended.
+    pub dropped: u64,
+    /// Not encodable (non-finite value, bad frame id): see [`CdrError`].
+    pub rejected: u64,
+    /// Encoded but zenoh's put failed.
+    pub failed: u64,
+}
+
+/// The robot loop's side of the data plane: a bounded, never-blocking queue to the
+/// publisher task. Cheap to clone; works from any thread, inside a runtime or not.
+#[derive(Debug, Clone)]
+pub struct TelemetryFeed {
+    tx: mpsc::Sender<TelemetrySample>,
+    counters: Arc<FeedCounters>,
+}
+
+impl TelemetryFeed {
+    /// Queues `sample` for publishing, or drops it if the queue is full or the publisher
+    /// has stopped; returns whether it was queued. Never blocks, and the queue never grows
+    /// past its capacity.
+    pub fn try_publish(&self, sample: TelemetrySample) -> bool {
+        match self.tx.try_send(sample) {
+            Ok(()) => true,
+            Err(_) => {
+                self.counters.dropped.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+
+    /// Samples dropped so far because the queue was full or the publisher had stopped.
+    pub fn dropped(&self) -> u64 {
+        self.counters.dropped.load(Ordering::Relaxed)
+    }
+
+    /// All counters (each read atomically, not all together).
+    pub fn stats(&self) -> FeedStats {
+        FeedStats {
+            published: self.counters.published.load(Ordering::Relaxed),
+            dropped: self.counters.dropped.load(Ordering::Relaxed),
+            rejected: self.counters.rejected.load(Ordering::Relaxed),
+            failed: self.counters.failed.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Whether the publisher task has stopped (every later sample is dropped).
+    pub fn is_closed(&self) -> bool {
+        self.tx.is_closed()
+    }
+}
+
+/// The publisher task started by [`DataPlane::spawn_publisher`]. Dropping it stops the task
+/// (which still closes the data plane) without waiting for it.
+#[derive(Debug)]
+pub struct PublisherTask {
+    shutdown: Option<oneshot::Sender<()>>,
+    join: JoinHandle<Result<(), DataPlaneError>>,
+}
+
+impl PublisherTask {
+    /// Stops publishing, undeclares the liveliness token, closes the session and waits
+    /// for all of it.
+    pub async fn close(mut self) -> Result<(), DataPlaneError> {
+        if let Some(shutdown) = self.shutdown.take() {
+            // Err means the task already ended (all feeds dropped); join reports how.
+            let _ = shutdown.send(());
+        }
+        (&mut self.join)
+            .await
+            .map_err(|e| DataPlaneError::Task(e.to_string()))?
+    }
+
+    /// Whether the task has ended.
+    pub fn is_finished(&self) -> bool {
+        self.join.is_finished()
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, reason = "tests")]
+mod tests {
+    use std::borrow::Cow;
+
+    use teleecho_protocol::ros2::{Header, Time, Vector3, Wrench};
+
+    use super::*;
+
+    fn wrench(z: f64) -> TelemetrySample {
+        TelemetrySample::Wrench(WrenchStamped {
+            header: Header {
+                stamp: Time::from_micros(1),
+                frame_id: Cow::Borrowed("probe_tip"),
+            },
+            wrench: Wrench {
+                force: Vector3 { x: 0.0, y: 0.0, z },
+                torque: Vector3::default(),
+            },
+        })
+    }
+
+    #[test]
+    fn keys_are_exactly_the_interface() {
+        let keys = DataPlaneKeys::new("north", "amb-07").unwrap();
+        assert_eq!(keys.liveliness, "teleecho/north/amb-07");
+        assert_eq!(keys.probe_pose, "teleecho/north/amb-07/probe_pose");
+        assert_eq!(keys.wrench, "teleecho/north/amb-07/wrench");
+        assert_eq!(
+            DataPlaneKeys::fleet_ambulances("north").unwrap(),
+            "teleecho/north/*"
+        );
+        for key in [keys.liveliness, keys.probe_pose, keys.wrench] {
+            zenoh::key_expr::KeyExpr::try_from(key).unwrap();
+        }
+    }
+
+    #[test]
+    fn bad_names_are_refused() {
+        for bad in ["", "a/b", "*", "a*", "$*", "a?b", "#", "@x", "**"] {
+            for (fleet, ambulance) in [(bad, "amb"), ("fleet", bad)] {
+                let err = DataPlaneKeys::new(fleet, ambulance).unwrap_err();
+                assert!(
+                    matches!(err, DataPlaneError::BadName { .. }),
+                    "{bad:?}: {err}"
+                );
+            }
+            assert!(DataPlaneKeys::fleet_ambulances(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn config_has_the_endpoints_and_scouting_off() {
+        let mut options = DataPlaneOptions::new("f", "a");
+        options.listen = vec!["tcp/127.0.0.1:7447".to_owned()];
+        options.connect = vec!["tcp/192.0.2.1:7447".to_owned(), "udp/[::1]:7447".to_owned()];
+        let config = options.zenoh_config().unwrap();
+        assert_eq!(config.get_json("mode").unwrap(), "\"peer\"");
+        assert_eq!(
+            config.get_json("scouting/multicast/enabled").unwrap(),
+            "false"
+        );
+        assert_eq!(
+            config.get_json("listen/endpoints").unwrap(),
+            r#"["tcp/127.0.0.1:7447"]"#
+        );
+        assert_eq!(
+            config.get_json("connect/endpoints").unwrap(),
+            r#"["tcp/192.0.2.1:7447","udp/[::1]:7447"]"#
+        );
+        options.multicast_scouting = true;
+        let config = options.zenoh_config().unwrap();
+        assert_eq!(
+            config.get_json("scouting/multicast/enabled").unwrap(),
+            "true"
+        );
+    }
+
+    #[test]
+    fn bad_endpoints_are_refused() {
+        for bad in ["", "127.0.0.1:7447", "tcp/", "tcp/\"x\"?"] {
+            let mut options = DataPlaneOptions::new("f", "a");
+            options.listen = vec![bad.to_owned()];
+            let err = options.zenoh_config().unwrap_err();
+            assert!(
+                matches!(
+                    err,
+                    DataPlaneError::BadEndpoint { .. } | DataPlaneError::Config { .. }
+                ),
+                "{bad:?}: {err}"
+            );
+        }
+        assert!(matches!(
+            DataPlaneOptions::new("f", "a").zenoh_config(),
+            Err(DataPlaneError::NoEndpoints)
+        ));
+    }
+
+    #[test]
+    fn json_strings_are_escaped() {
+        let mut json = String::new();
+        push_json_string(&mut json, "a\"b\\c\n");
+        assert_eq!(json, r#""a\"b\\c\u000a""#);
+    }
+
+    #[test]
+    fn full_feed_drops_and_counts() {
+        let (tx, mut rx) = mpsc::channel(2);
+        let feed = TelemetryFeed {
+            tx,
+            counters: Arc::default(),
+        };
+        assert!(feed.try_publish(wrench(1.0)));
+        assert!(feed.try_publish(wrench(2.0)));
+        assert!(!feed.try_publish(wrench(3.0)));
+        assert!(!feed.try_publish(wrench(4.0)));
+        assert_eq!(feed.dropped(), 2);
+        assert_eq!(rx.try_recv().unwrap(), wrench(1.0));
+        assert!(feed.try_publish(wrench(5.0)));
+        drop(rx);
+        assert!(feed.is_closed());
+        assert!(!feed.try_publish(wrench(6.0)));
+        assert_eq!(
+            feed.stats(),
+            FeedStats {
+                dropped: 3,
+                ..FeedStats::default()
+            }
+        );
+    }
+}

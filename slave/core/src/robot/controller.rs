@@ -1,0 +1,959 @@
+//! The 1 kHz robot controller (sans-IO): `step(now, reading) -> command` over the modes of
+//! docs/safety.md, with every limit enforced at every tick whatever the plan says.
+//!
+//! Flow of one approved plan (seeds 000 and 003): **Moving** along the plan's free path to
+//! the entry pose above the goal; the entry pose counts as reached within 2 mm and
+//! 0.03 rad (seed 000's isContact); a short tare of the F/T sensor; **Approaching**
+//! straight along the goal's probe axis; on first touch **Contact**, where a PI force loop
+//! on the probe axis regulates the force to the plan's setpoint; then the probe stays in
+//! contact until the operator aborts or retracts. **Retracting** lifts back to the entry
+//! pose and **Holding** keeps still.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use teleecho_protocol::{FaultCode, PlanId, RobotMode};
+
+use super::driver::{CartesianCommand, RobotReading, Stiffness, WrenchReading};
+use super::events::ControllerEvent;
+use super::force::{FilteredForce, ForceGains, ForceLoop};
+use super::kinematics::Arm;
+use super::limits::RobotLimits;
+use super::plan_check::{CheckedPlan, check_plan};
+use super::pose::{along_axis, pose_error, probe_axis};
+use super::sensor::{SampleVerdict, SensorCheck, SensorLimits};
+use super::shaper::{MotionBounds, Shaper};
+use super::surface::SurfaceView;
+use crate::exec::ExecRequest;
+
+/// Everything the controller is tuned with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerConfig {
+    /// The limits held at every tick.
+    pub limits: RobotLimits,
+    /// F/T plausibility thresholds.
+    pub sensor: SensorLimits,
+    /// Force loop gains.
+    pub gains: ForceGains,
+    /// Nominal tick period, seconds (1 kHz).
+    pub period_s: f64,
+    /// Impedance in free motion: stiff, for accurate paths.
+    pub free_stiffness: Stiffness,
+    /// Impedance in contact: compliant, so the tissue meets a soft arm.
+    pub contact_stiffness: Stiffness,
+    /// Filtered axial force that counts as touching the skin, newtons.
+    pub touch_n: f64,
+    /// How long the sensor is averaged at the entry pose to remove its bias, seconds.
+    pub tare_s: f64,
+    /// Force within this of the setpoint for `settle_s` counts as landed, newtons.
+    pub settle_band_n: f64,
+    /// See `settle_band_n`, seconds.
+    pub settle_s: f64,
+    /// How long past the plan's end the entry pose may take to reach, seconds.
+    pub reach_timeout_s: f64,
+    /// Distance lifted along the probe axis by a retraction that has no entry pose (after
+    /// a restart), metres.
+    pub retract_distance_m: f64,
+    /// Distance jumped back along the probe axis when the force cap is breached, metres.
+    pub back_off_m: f64,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            limits: RobotLimits::default(),
+            sensor: SensorLimits::default(),
+            gains: ForceGains::default(),
+            period_s: 0.001,
+            free_stiffness: Stiffness {
+                translational_n_per_m: 3000.0,
+                rotational_n_m_per_rad: 200.0,
+            },
+            contact_stiffness: Stiffness {
+                translational_n_per_m: 1000.0,
+                rotational_n_m_per_rad: 100.0,
+            },
+            touch_n: 0.5,
+            tare_s: 0.1,
+            settle_band_n: 0.5,
+            settle_s: 0.2,
+            reach_timeout_s: 5.0,
+            retract_distance_m: 0.03,
+            back_off_m: 0.005,
+        }
+    }
+}
+
+/// The phase inside a mode; `RobotMode` is what the outside sees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Idle,
+    Holding,
+    Moving { started_s: f64 },
+    Taring { started_s: f64 },
+    Approaching,
+    Contact,
+    Retracting { then_fault: bool },
+    Fault,
+    EStop,
+}
+
+impl Phase {
+    fn mode(self) -> RobotMode {
+        match self {
+            Phase::Idle => RobotMode::Idle,
+            Phase::Holding => RobotMode::Holding,
+            Phase::Moving { .. } | Phase::Taring { .. } => RobotMode::Moving,
+            Phase::Approaching => RobotMode::Approaching,
+            Phase::Contact => RobotMode::Contact,
+            Phase::Retracting { .. } => RobotMode::Retracting,
+            Phase::Fault => RobotMode::Fault,
+            Phase::EStop => RobotMode::EStop,
+        }
+    }
+
+    /// Phases in which the arm moves on its own towards or on the patient.
+    fn is_active(self) -> bool {
+        matches!(
+            self,
+            Phase::Moving { .. } | Phase::Taring { .. } | Phase::Approaching | Phase::Contact
+        )
+    }
+}
+
+/// What a breach makes the controller do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reaction {
+    /// Stop where the probe is (decelerating within the limits) and hold.
+    Hold,
+    /// Lift back along the probe axis to the entry pose, then hold in Fault.
+    Retract,
+    /// Jump the commanded pose back along the probe axis at once, then retract.
+    BackOff,
+}
+
+/// A snapshot for telemetry and tests.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerStatus {
+    /// The mode.
+    pub mode: RobotMode,
+    /// The plan running, if any.
+    pub active_plan: Option<PlanId>,
+    /// Filtered axial force after tare, newtons.
+    pub axial_force_n: f64,
+    /// The force setpoint in contact, newtons (0 elsewhere).
+    pub setpoint_n: f64,
+    /// Whether the controller believes the probe touches the patient.
+    pub in_contact: bool,
+    /// Whether the link to the commanding console is considered lost.
+    pub link_lost: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Running {
+    checked: CheckedPlan,
+    landed: bool,
+}
+
+/// The robot loop's controller. See the module docs.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    config: ControllerConfig,
+    arm: Arm,
+    surface: Option<Arc<SurfaceView>>,
+    phase: Phase,
+    shaper: Option<Shaper>,
+    /// The desired pose in hold-like phases.
+    hold: Option<Isometry3<f64>>,
+    /// Pose the probe retracts to and the axis it moves along in approach and contact.
+    entry: Option<Isometry3<f64>>,
+    /// Commanded depth along the entry pose's axis, metres.
+    depth_m: f64,
+    running: Option<Running>,
+    force_loop: Option<ForceLoop>,
+    filtered: FilteredForce,
+    sensor: SensorCheck,
+    sensor_ok: bool,
+    bias: WrenchReading,
+    tare_sum: Vector3<f64>,
+    tare_samples: u32,
+    in_contact: bool,
+    settled_since_s: Option<f64>,
+    link_lost: bool,
+    last_link_pulse_s: Option<f64>,
+    last_step_s: Option<f64>,
+    late_in_row: u32,
+    last_reading: Option<RobotReading>,
+    last_back_off_s: f64,
+    events: VecDeque<ControllerEvent>,
+}
+
+impl Controller {
+    /// A controller in Idle. It commands nothing until its first step, which holds the arm
+    /// where it is: after a restart nothing moves until a new approval.
+    pub fn new(config: ControllerConfig, arm: Arm) -> Controller {
+        let sensor = SensorCheck::new(config.sensor);
+        Controller {
+            config,
+            arm,
+            surface: None,
+            phase: Phase::Idle,
+            shaper: None,
+            hold: None,
+            entry: None,
+            depth_m: 0.0,
+            running: None,
+            force_loop: None,
+            filtered: FilteredForce::new(),
+            sensor,
+            sensor_ok: true,
+            bias: WrenchReading::ZERO,
+            tare_sum: Vector3::zeros(),
+            tare_samples: 0,
+            in_contact: false,
+            settled_since_s: None,
+            link_lost: false,
+            last_link_pulse_s: None,
+            last_step_s: None,
+            late_in_row: 0,
+            last_reading: None,
+            last_back_off_s: f64::NEG_INFINITY,
+            events: VecDeque::new(),
+        }
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// Replaces the slave's own view of the patient surface (from its cameras; in
+    /// simulation from the simulated patient). Clearance limits use the newest view.
+    pub fn set_surface(&mut self, surface: Arc<SurfaceView>) {
+        self.surface = Some(surface);
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> RobotMode {
+        self.phase.mode()
+    }
+
+    /// A snapshot of the controller's state.
+    pub fn status(&self) -> ControllerStatus {
+        ControllerStatus {
+            mode: self.mode(),
+            active_plan: self.active_plan(),
+            axial_force_n: self.filtered.value_n(),
+            setpoint_n: self.force_loop.as_ref().map_or(0.0, ForceLoop::setpoint_n),
+            in_contact: self.in_contact,
+            link_lost: self.link_lost,
+        }
+    }
+
+    /// The plan running, if any.
+    pub fn active_plan(&self) -> Option<PlanId> {
+        self.running.as_ref().map(|r| r.checked.plan_id)
+    }
+
+    /// The next event, oldest first.
+    pub fn poll_event(&mut self) -> Option<ControllerEvent> {
+        self.events.pop_front()
+    }
+
+    /// The network side reports the commanding console alive at `now_s`. Without such
+    /// pulses for `watchdog_timeout_s` the loop reacts as to a lost link.
+    pub fn link_alive(&mut self, now_s: f64) {
+        self.last_link_pulse_s = Some(now_s);
+    }
+
+    /// Handles one request from the supervisor at `now_s`.
+    pub fn handle(&mut self, now_s: f64, request: ExecRequest) {
+        match request {
+            ExecRequest::RunPlan(approved) => self.start_plan(now_s, &approved),
+            ExecRequest::Abort => {
+                if self.in_contact || matches!(self.phase, Phase::Approaching) {
+                    self.begin_retract(false);
+                } else if !matches!(self.phase, Phase::EStop) {
+                    self.stop_and_hold();
+                }
+            }
+            ExecRequest::EStop { reason } => self.estop(&reason),
+            ExecRequest::EStopClear => {
+                if matches!(self.phase, Phase::EStop) {
+                    self.set_phase(Phase::Holding);
+                }
+            }
+            ExecRequest::Hold => {
+                if !matches!(self.phase, Phase::EStop) {
+                    if self.in_contact {
+                        self.end_plan();
+                        // In contact, holding means keeping the force, not the pose: a
+                        // breathing chest would otherwise swing it.
+                        self.set_phase(Phase::Contact);
+                    } else {
+                        self.stop_and_hold();
+                    }
+                }
+            }
+            ExecRequest::Retract => {
+                if !matches!(self.phase, Phase::EStop) {
+                    self.begin_retract(false);
+                }
+            }
+            ExecRequest::Idle => {
+                if matches!(self.phase, Phase::Holding | Phase::Idle) && !self.in_contact {
+                    self.set_phase(Phase::Idle);
+                }
+            }
+            ExecRequest::LinkLost => self.on_link_lost(),
+            ExecRequest::LinkRestored => self.link_lost = false,
+        }
+    }
+
+    /// One control tick at `now_s` (seconds on the loop's monotonic clock) with this tick's
+    /// measurements. Returns the command for the arm.
+    pub fn step(&mut self, now_s: f64, reading: &RobotReading) -> CartesianCommand {
+        let dt_s = self.tick_interval(now_s);
+        let measured = reading.arm.robot_base_from_probe_tip;
+        if self.shaper.is_none() {
+            self.shaper = Some(Shaper::at(measured));
+            self.hold = Some(measured);
+        }
+        self.last_reading = Some(reading.clone());
+        self.watch_link(now_s);
+        let force_n = self.sense_force(now_s, dt_s, &reading.wrench);
+        self.check_arm(reading);
+        if let Some(force_n) = force_n {
+            self.check_force(now_s, force_n, &reading.wrench);
+        }
+        self.advance(now_s, dt_s, &measured, force_n);
+        self.command()
+    }
+
+    fn tick_interval(&mut self, now_s: f64) -> f64 {
+        let period_s = self.config.period_s;
+        let dt_s = match self.last_step_s {
+            Some(last) if now_s > last => now_s - last,
+            _ => period_s,
+        };
+        self.last_step_s = Some(now_s);
+        let limits = &self.config.limits;
+        if dt_s > limits.overrun_gap_s {
+            self.late_in_row += 1;
+            // A single long gap counts every tick it swallowed.
+            let missed = ((dt_s / period_s).round() as u32).saturating_sub(1);
+            let missed = missed.max(self.late_in_row);
+            if missed >= limits.overruns_in_row_fault && self.phase.is_active() {
+                let detail = format!(
+                    "{missed} control ticks missed in a row (last gap {:.1} ms)",
+                    dt_s * 1e3
+                );
+                self.breach(
+                    FaultCode::ControllerOverrun,
+                    detail,
+                    self.reaction_for_motion(),
+                );
+            }
+        } else {
+            self.late_in_row = 0;
+        }
+        // Integrate at most a few periods at once so a long gap cannot fling the setpoint.
+        dt_s.min(4.0 * period_s)
+    }
+
+    fn watch_link(&mut self, now_s: f64) {
+        let timeout_s = self.config.limits.watchdog_timeout_s;
+        let silent = self
+            .last_link_pulse_s
+            .is_none_or(|pulse| now_s - pulse > timeout_s);
+        if silent && self.phase.is_active() && !self.link_lost {
+            self.on_link_lost();
+        }
+    }
+
+    /// Checks the sample and returns the tared, filtered axial force, or `None` if the
+    /// sensor cannot be used this tick (after reacting to it).
+    fn sense_force(&mut self, now_s: f64, dt_s: f64, raw: &WrenchReading) -> Option<f64> {
+        if !self.sensor_ok {
+            return None;
+        }
+        // The cap is checked on every finite raw sample, before any filtering: a spike
+        // above the cap backs off too. Better one needless lift than one late one.
+        if raw.is_finite() {
+            let total_n = (raw.force_n - self.bias.force_n).norm();
+            if total_n > self.config.limits.force_cap_n {
+                let detail = format!(
+                    "sensed force {total_n:.1} N above the {:.1} N cap",
+                    self.config.limits.force_cap_n
+                );
+                self.back_off(now_s, FaultCode::ForceLimit, detail);
+            }
+        }
+        let sample = match self.sensor.check(raw) {
+            SampleVerdict::Good(sample) | SampleVerdict::Spike(sample) => sample,
+            SampleVerdict::Faulty(fault) => {
+                self.sensor_ok = false;
+                let reaction = if self.in_contact || matches!(self.phase, Phase::Approaching) {
+                    Reaction::Retract
+                } else {
+                    Reaction::Hold
+                };
+                self.breach(FaultCode::Sensor, fault.to_string(), reaction);
+                return None;
+            }
+        };
+        if let Phase::Taring { .. } = self.phase {
+            self.tare_sum += sample.force_n;
+            self.tare_samples += 1;
+        }
+        let axial_n = sample.force_n.z - self.bias.force_n.z;
+        self.filtered
+            .update(axial_n, dt_s, self.config.gains.filter_hz);
+        Some(self.filtered.value_n())
+    }
+
+    fn check_arm(&mut self, reading: &RobotReading) {
+        if !self.phase.is_active() {
+            return;
+        }
+        let arm = &reading.arm;
+        let tip = Point3::from(arm.robot_base_from_probe_tip.translation.vector);
+        let joints_finite = arm.joint_positions_rad.iter().all(|q| q.is_finite());
+        if !joints_finite || !tip.coords.iter().all(|v| v.is_finite()) {
+            self.breach(
+                FaultCode::Sensor,
+                "arm state is not finite".into(),
+                Reaction::Hold,
+            );
+            return;
+        }
+        if let Some((joint, distance_rad)) = self.arm.near_limit(&arm.joint_positions_rad) {
+            let detail = format!(
+                "joint {} within {:.1} deg of its limit",
+                joint + 1,
+                distance_rad.to_degrees()
+            );
+            self.breach(FaultCode::JointLimit, detail, Reaction::Hold);
+            return;
+        }
+        if !self.config.limits.in_workspace(&tip) {
+            self.breach(
+                FaultCode::Workspace,
+                format!(
+                    "probe at {:?} m left the workspace box",
+                    tip.coords.as_slice()
+                ),
+                Reaction::Hold,
+            );
+            return;
+        }
+        let bound = self.bounds().speed_m_per_s * self.config.limits.measured_speed_factor;
+        let speed = arm.tip_velocity_m_per_s.norm();
+        if speed > bound.max(0.01) {
+            let detail = format!("probe moved at {speed:.3} m/s, above {bound:.3} m/s");
+            self.breach(FaultCode::SpeedLimit, detail, self.reaction_for_motion());
+        }
+    }
+
+    fn check_force(&mut self, now_s: f64, axial_n: f64, raw: &WrenchReading) {
+        let limits = &self.config.limits;
+        let rate = self.filtered.rate_n_per_s();
+        if self.in_contact && rate.abs() > limits.force_rate_limit_n_per_s {
+            let detail = format!(
+                "force changed at {rate:.0} N/s, above {:.0} N/s",
+                limits.force_rate_limit_n_per_s
+            );
+            self.back_off(now_s, FaultCode::ForceLimit, detail);
+            return;
+        }
+        let free_motion =
+            matches!(self.phase, Phase::Moving { .. } | Phase::Holding) && !self.in_contact;
+        let total_n = (raw.force_n - self.bias.force_n).norm();
+        if free_motion && total_n > limits.free_contact_force_n {
+            let detail =
+                format!("unexpected contact: {total_n:.1} N in free motion (axial {axial_n:.1} N)");
+            self.breach(FaultCode::ForceLimit, detail, Reaction::BackOff);
+        }
+    }
+
+    fn advance(&mut self, now_s: f64, dt_s: f64, measured: &Isometry3<f64>, force_n: Option<f64>) {
+        let mut desired = self.hold.unwrap_or(*measured);
+        let mut velocity = Vector3::zeros();
+        match self.phase {
+            Phase::Idle | Phase::Holding | Phase::Fault | Phase::EStop => {}
+            Phase::Moving { started_s } => {
+                if let Some(running) = &self.running {
+                    let t_s = now_s - started_s;
+                    let (pose, v) = running.checked.sample(t_s);
+                    desired = pose;
+                    velocity = v;
+                    let entry = running.checked.entry;
+                    let (dp, dr) = pose_error(measured, &entry);
+                    let limits = &self.config.limits;
+                    if t_s >= running.checked.duration_s
+                        && dp <= limits.reach_tolerance_m
+                        && dr <= limits.reach_tolerance_rad
+                    {
+                        self.begin_tare(now_s);
+                    } else if t_s > running.checked.duration_s + self.config.reach_timeout_s {
+                        let detail = format!(
+                            "entry pose not reached ({:.1} mm, {:.3} rad off)",
+                            dp * 1e3,
+                            dr
+                        );
+                        self.breach(FaultCode::Workspace, detail, Reaction::Hold);
+                    }
+                }
+            }
+            Phase::Taring { started_s } => {
+                if let Some(entry) = self.entry {
+                    desired = entry;
+                }
+                if now_s - started_s >= self.config.tare_s {
+                    self.finish_tare();
+                }
+            }
+            Phase::Approaching => {
+                let speed = self.config.limits.approach_speed_m_per_s;
+                self.depth_m += speed * dt_s;
+                if let Some(entry) = self.entry {
+                    desired = along_axis(&entry, self.depth_m);
+                    velocity = probe_axis(&entry) * speed;
+                }
+                if force_n.is_some_and(|f| f >= self.config.touch_n) {
+                    self.in_contact = true;
+                    self.depth_m = self.measured_depth(measured);
+                    let start_n = force_n.unwrap_or(0.0);
+                    let target_n = self.running.as_ref().map_or(0.0, |r| r.checked.force_n);
+                    self.force_loop = Some(ForceLoop::new(self.config.gains, start_n, target_n));
+                    self.set_phase(Phase::Contact);
+                }
+                self.check_depth();
+            }
+            Phase::Contact => {
+                let cap = self.config.limits.force_cap_n * self.config.limits.force_soft_share;
+                let may_press = force_n.is_some_and(|f| f < cap);
+                let max_speed = self.config.limits.contact_axial_speed_m_per_s;
+                let rate = match (&mut self.force_loop, force_n) {
+                    (Some(force_loop), Some(_)) => {
+                        force_loop.update(&self.filtered, dt_s, max_speed, may_press)
+                    }
+                    _ => 0.0,
+                };
+                self.depth_m += rate * dt_s;
+                if let Some(entry) = self.entry {
+                    desired = along_axis(&entry, self.depth_m);
+                    velocity = probe_axis(&entry) * rate;
+                }
+                self.watch_landing(now_s, force_n);
+                self.check_depth();
+            }
+            Phase::Retracting { then_fault } => {
+                let speed = self.config.limits.retract_speed_m_per_s;
+                self.depth_m = (self.depth_m - speed * dt_s).max(0.0);
+                if let Some(entry) = self.entry {
+                    desired = along_axis(&entry, self.depth_m);
+                    if self.depth_m > 0.0 {
+                        velocity = -probe_axis(&entry) * speed;
+                    }
+                    if force_n.is_none_or(|f| f < self.config.touch_n) {
+                        self.in_contact = false;
+                    }
+                    let (dp, _) = pose_error(measured, &entry);
+                    if self.depth_m <= 0.0 && dp <= self.config.limits.reach_tolerance_m * 2.0 {
+                        self.in_contact = false;
+                        self.hold = Some(entry);
+                        self.end_plan();
+                        self.set_phase(if then_fault {
+                            Phase::Fault
+                        } else {
+                            Phase::Holding
+                        });
+                    }
+                }
+            }
+        }
+        self.shape(&desired, &velocity, dt_s);
+    }
+
+    fn shape(&mut self, desired: &Isometry3<f64>, velocity: &Vector3<f64>, dt_s: f64) {
+        let bounds = self.bounds();
+        let limits = self.config.limits.clone();
+        let free = matches!(
+            self.phase,
+            Phase::Moving { .. } | Phase::Holding | Phase::Idle
+        ) && !self.in_contact;
+        let clamped = clamp_to_box(desired, &limits);
+        let Some(shaper) = self.shaper.as_mut() else {
+            return;
+        };
+        let before = *shaper.pose();
+        shaper.step(&clamped, velocity, bounds, dt_s);
+        if !free {
+            return;
+        }
+        // Clearance above the slave's own view of the patient, except inside the approach
+        // corridor of the running plan.
+        let point = Point3::from(shaper.pose().translation.vector);
+        let Some(surface) = &self.surface else {
+            return;
+        };
+        let clearance_m = surface.clearance_m(&point);
+        let in_corridor = self
+            .entry
+            .is_some_and(|entry| in_corridor(&entry, &point, limits.approach_corridor_m));
+        if clearance_m < limits.min_clearance_m && !in_corridor {
+            shaper.jump_to(before);
+            if matches!(self.phase, Phase::Moving { .. }) {
+                let detail = format!(
+                    "commanded probe would pass {:.1} mm from the patient (minimum {:.0} mm)",
+                    clearance_m * 1e3,
+                    limits.min_clearance_m * 1e3
+                );
+                self.breach(FaultCode::Workspace, detail, Reaction::Hold);
+            }
+        }
+    }
+
+    fn command(&self) -> CartesianCommand {
+        let stiffness =
+            if self.in_contact || matches!(self.phase, Phase::Approaching | Phase::Contact) {
+                self.config.contact_stiffness
+            } else {
+                self.config.free_stiffness
+            };
+        let pose = self
+            .shaper
+            .as_ref()
+            .map(|s| *s.pose())
+            .or(self.hold)
+            .unwrap_or_else(Isometry3::identity);
+        CartesianCommand {
+            robot_base_from_probe_tip: pose,
+            stiffness,
+        }
+    }
+
+    fn bounds(&self) -> MotionBounds {
+        let l = &self.config.limits;
+        if self.in_contact || matches!(self.phase, Phase::Approaching | Phase::Contact) {
+            MotionBounds {
+                speed_m_per_s: l.contact_axial_speed_m_per_s,
+                accel_m_per_s2: l.contact_accel_m_per_s2,
+                angular_speed_rad_per_s: l.contact_angular_speed_rad_per_s,
+            }
+        } else if matches!(self.phase, Phase::Retracting { .. }) {
+            MotionBounds {
+                speed_m_per_s: l.retract_speed_m_per_s,
+                accel_m_per_s2: l.contact_accel_m_per_s2,
+                angular_speed_rad_per_s: l.contact_angular_speed_rad_per_s,
+            }
+        } else {
+            MotionBounds {
+                speed_m_per_s: l.free_speed_m_per_s,
+                accel_m_per_s2: l.free_accel_m_per_s2,
+                angular_speed_rad_per_s: l.free_angular_speed_rad_per_s,
+            }
+        }
+    }
+
+    fn start_plan(&mut self, now_s: f64, approved: &crate::exec::ApprovedPlan) {
+        let plan_id = approved.plan.plan_id;
+        let refuse = |this: &mut Controller, detail: String| {
+            this.events
+                .push_back(ControllerEvent::PlanRefused { plan_id, detail });
+        };
+        if self.link_lost {
+            return refuse(self, "the control link is lost".into());
+        }
+        if !self.sensor_ok {
+            return refuse(self, "the F/T sensor is faulty".into());
+        }
+        match self.phase {
+            Phase::Idle | Phase::Holding | Phase::Fault => {}
+            other => return refuse(self, format!("cannot start a plan in {:?}", other.mode())),
+        }
+        if self.in_contact {
+            return refuse(self, "the probe is in contact; retract first".into());
+        }
+        let Some(reading) = self.last_reading.clone() else {
+            return refuse(self, "no arm state yet".into());
+        };
+        let checked = match check_plan(
+            &approved.plan,
+            &self.config.limits,
+            &self.arm,
+            self.surface.as_deref(),
+            &reading.arm,
+        ) {
+            Ok(checked) => checked,
+            Err(refusal) => return refuse(self, refusal.to_string()),
+        };
+        self.entry = Some(checked.entry);
+        self.depth_m = 0.0;
+        self.force_loop = None;
+        self.settled_since_s = None;
+        self.running = Some(Running {
+            checked,
+            landed: false,
+        });
+        // The commanded pose starts from the measured one: the plan begins where the probe is.
+        self.shaper = Some(Shaper::at(reading.arm.robot_base_from_probe_tip));
+        self.last_link_pulse_s = Some(self.last_link_pulse_s.unwrap_or(now_s).max(now_s));
+        self.set_phase(Phase::Moving { started_s: now_s });
+    }
+
+    fn begin_tare(&mut self, now_s: f64) {
+        self.tare_sum = Vector3::zeros();
+        self.tare_samples = 0;
+        self.set_phase(Phase::Taring { started_s: now_s });
+    }
+
+    fn finish_tare(&mut self) {
+        let n = f64::from(self.tare_samples.max(1));
+        let bias = WrenchReading {
+            force_n: self.tare_sum / n,
+            torque_n_m: Vector3::zeros(),
+        };
+        match self.sensor.check_bias(&bias) {
+            Ok(()) => {
+                self.bias = bias;
+                self.filtered = FilteredForce::new();
+                self.depth_m = 0.0;
+                self.set_phase(Phase::Approaching);
+            }
+            Err(fault) => {
+                self.sensor_ok = false;
+                self.breach(FaultCode::Sensor, fault.to_string(), Reaction::Hold);
+            }
+        }
+    }
+
+    fn watch_landing(&mut self, now_s: f64, force_n: Option<f64>) {
+        let (Some(force_n), Some(force_loop)) = (force_n, &self.force_loop) else {
+            return;
+        };
+        let settled = (force_n - force_loop.target_n()).abs() <= self.config.settle_band_n
+            && (force_loop.setpoint_n() - force_loop.target_n()).abs() < 1e-9;
+        if !settled {
+            self.settled_since_s = None;
+            return;
+        }
+        let since = *self.settled_since_s.get_or_insert(now_s);
+        if now_s - since >= self.config.settle_s
+            && let Some(running) = self.running.as_mut()
+            && !running.landed
+        {
+            running.landed = true;
+            self.events.push_back(ControllerEvent::Landed {
+                plan_id: running.checked.plan_id,
+                force_n,
+            });
+        }
+    }
+
+    /// In approach or contact, the probe may not press past the goal by more than the
+    /// limit: no tissue there means the view of the patient was wrong.
+    fn check_depth(&mut self) {
+        let Some(running) = &self.running else {
+            return;
+        };
+        let max_depth_m = running.checked.entry_height_m + self.config.limits.max_depth_past_goal_m;
+        if self.depth_m > max_depth_m {
+            self.depth_m = max_depth_m;
+            let detail = format!(
+                "no expected contact force {:.0} mm past the planned landing point",
+                self.config.limits.max_depth_past_goal_m * 1e3
+            );
+            self.breach(FaultCode::Workspace, detail, Reaction::Retract);
+        }
+    }
+
+    fn measured_depth(&self, measured: &Isometry3<f64>) -> f64 {
+        match self.entry {
+            Some(entry) => {
+                probe_axis(&entry).dot(&(measured.translation.vector - entry.translation.vector))
+            }
+            None => 0.0,
+        }
+    }
+
+    fn reaction_for_motion(&self) -> Reaction {
+        if self.in_contact || matches!(self.phase, Phase::Approaching) {
+            Reaction::Retract
+        } else {
+            Reaction::Hold
+        }
+    }
+
+    fn on_link_lost(&mut self) {
+        self.link_lost = true;
+        if !self.phase.is_active() {
+            return;
+        }
+        let detail;
+        if self.in_contact || matches!(self.phase, Phase::Approaching) {
+            detail = "control link lost in contact: force released, retracting to the entry pose";
+            self.events.push_back(ControllerEvent::Fault {
+                code: FaultCode::LinkLost,
+                detail: detail.into(),
+            });
+            self.begin_retract(false);
+        } else {
+            detail = "control link lost in free motion: stopped, holding";
+            self.events.push_back(ControllerEvent::Fault {
+                code: FaultCode::LinkLost,
+                detail: detail.into(),
+            });
+            self.stop_and_hold();
+        }
+    }
+
+    fn estop(&mut self, reason: &str) {
+        // Stop at once: the arm's rest pose becomes where the probe is, so it neither
+        // continues nor presses; the force cap still backs off if it is ever breached.
+        if let Some(reading) = &self.last_reading {
+            let here = reading.arm.robot_base_from_probe_tip;
+            if let Some(shaper) = self.shaper.as_mut() {
+                shaper.jump_to(here);
+            }
+            self.hold = Some(here);
+        }
+        self.end_plan();
+        self.events.push_back(ControllerEvent::Fault {
+            code: FaultCode::EStop,
+            detail: format!("emergency stop: {reason}"),
+        });
+        self.set_phase(Phase::EStop);
+    }
+
+    fn stop_and_hold(&mut self) {
+        // Hold where the commanded pose is now; the shaper brakes within the limits.
+        self.hold = self.shaper.as_ref().map(|s| *s.pose());
+        self.end_plan();
+        self.set_phase(Phase::Holding);
+    }
+
+    fn begin_retract(&mut self, then_fault: bool) {
+        self.force_loop = None;
+        if self.entry.is_none() || self.running.is_none() && !self.in_contact {
+            // No plan: lift along the current probe axis.
+            if let Some(reading) = &self.last_reading {
+                let here = reading.arm.robot_base_from_probe_tip;
+                self.entry = Some(along_axis(&here, -self.config.retract_distance_m));
+                self.depth_m = self.config.retract_distance_m;
+            }
+        }
+        if matches!(self.phase, Phase::Retracting { .. }) {
+            if then_fault {
+                self.set_phase(Phase::Retracting { then_fault });
+            }
+            return;
+        }
+        self.set_phase(Phase::Retracting { then_fault });
+    }
+
+    fn back_off(&mut self, now_s: f64, code: FaultCode, detail: String) {
+        // Once per 50 ms at most: each back-off already lifts by `back_off_m`.
+        if now_s - self.last_back_off_s < 0.05 {
+            return;
+        }
+        self.last_back_off_s = now_s;
+        self.breach(code, detail, Reaction::BackOff);
+    }
+
+    /// Applies a reaction within this tick and reports the fault.
+    fn breach(&mut self, code: FaultCode, detail: String, reaction: Reaction) {
+        let already_faulted = matches!(
+            self.phase,
+            Phase::Fault | Phase::Retracting { then_fault: true }
+        );
+        if already_faulted && reaction != Reaction::BackOff {
+            return;
+        }
+        let what = match reaction {
+            Reaction::Hold => "holding",
+            Reaction::Retract => "retracting",
+            Reaction::BackOff => "backing off and retracting",
+        };
+        self.events.push_back(ControllerEvent::Fault {
+            code,
+            detail: format!("{detail}; {what}"),
+        });
+        match reaction {
+            Reaction::Hold => {
+                self.stop_and_hold();
+                self.set_phase(Phase::Fault);
+            }
+            Reaction::Retract => self.begin_retract(true),
+            Reaction::BackOff => {
+                if let Some(reading) = &self.last_reading {
+                    let here = reading.arm.robot_base_from_probe_tip;
+                    let back = along_axis(&here, -self.config.back_off_m);
+                    if let Some(shaper) = self.shaper.as_mut() {
+                        shaper.jump_to(back);
+                    }
+                    self.hold = Some(back);
+                    if self.entry.is_some() {
+                        self.depth_m = self.measured_depth(&back);
+                    }
+                }
+                if matches!(self.phase, Phase::EStop) {
+                    return;
+                }
+                if self.in_contact || self.entry.is_some() && self.running.is_some() {
+                    self.begin_retract(true);
+                } else {
+                    self.end_plan();
+                    self.set_phase(Phase::Fault);
+                }
+            }
+        }
+    }
+
+    fn end_plan(&mut self) {
+        if let Some(running) = self.running.take() {
+            self.events.push_back(ControllerEvent::PlanEnded {
+                plan_id: running.checked.plan_id,
+            });
+        }
+    }
+
+    fn set_phase(&mut self, phase: Phase) {
+        let before = self.phase.mode();
+        self.phase = phase;
+        if matches!(
+            phase,
+            Phase::Holding | Phase::Fault | Phase::EStop | Phase::Idle
+        ) && self.hold.is_none()
+        {
+            self.hold = self.shaper.as_ref().map(|s| *s.pose());
+        }
+        if phase.mode() != before {
+            self.events
+                .push_back(ControllerEvent::ModeChanged { mode: phase.mode() });
+        }
+    }
+}
+
+fn clamp_to_box(pose: &Isometry3<f64>, limits: &RobotLimits) -> Isometry3<f64> {
+    let mut clamped = *pose;
+    for i in 0..3 {
+        let lo = limits.workspace_min_m.get(i).copied().unwrap_or(0.0);
+        let hi = limits.workspace_max_m.get(i).copied().unwrap_or(0.0);
+        let v = clamped.translation.vector[i];
+        clamped.translation.vector[i] = v.clamp(lo, hi.max(lo));
+    }
+    clamped
+}
+
+/// Whether `point` lies in the cylinder of `radius_m` around the entry pose's probe axis,
+/// on the patient's side of the entry pose or just above it.
+pub fn in_corridor(entry: &Isometry3<f64>, point: &Point3<f64>, radius_m: f64) -> bool {
+    let axis = probe_axis(entry);
+    let offset = point.coords - entry.translation.vector;
+    let along_m = axis.dot(&offset);
+    let across_m = (offset - axis * along_m).norm();
+    across_m <= radius_m && along_m >= -radius_m
+}

@@ -1,0 +1,41 @@
+//! What the controller reports back to the rest of the slave: mode changes, faults, plan
+//! refusals and landings. The agent relays faults on the control link and the supervisor
+//! learns the real mode from here.
+
+use teleecho_protocol::{FaultCode, PlanId, RobotMode};
+
+/// One thing that happened in the robot loop.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerEvent {
+    /// The controller entered a new mode.
+    ModeChanged {
+        /// The new mode.
+        mode: RobotMode,
+    },
+    /// A limit was breached or a sensor failed; `detail` says what was done about it.
+    Fault {
+        /// The category.
+        code: FaultCode,
+        /// What happened and the reaction.
+        detail: String,
+    },
+    /// An approved plan failed the loop's own check before its first tick; nothing moved.
+    PlanRefused {
+        /// The plan.
+        plan_id: PlanId,
+        /// Why.
+        detail: String,
+    },
+    /// The probe reached contact and the force settled at the setpoint.
+    Landed {
+        /// The plan.
+        plan_id: PlanId,
+        /// The settled (filtered) force, newtons.
+        force_n: f64,
+    },
+    /// The plan is no longer active (finished by retraction, aborted, or stopped by a fault).
+    PlanEnded {
+        /// The plan.
+        plan_id: PlanId,
+    },
+}

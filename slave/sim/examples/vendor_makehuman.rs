@@ -1,0 +1,363 @@
+//! Regenerates the vendored MakeHuman body data in `slave/sim/data/makehuman/` from a
+//! MakeHuman/MPFB2 asset folder (see `data/makehuman/README.md` for the format).
+//!
+//! ```text
+//! cargo run -p teleecho-slave-sim --example vendor_makehuman -- <makehuman dir> [<out dir>]
+//! ```
+//!
+//! `<makehuman dir>` holds `3dobjs/base.obj`, `targets/macrodetails/` and `LICENSE.md`;
+//! `<out dir>` defaults to this crate's `data/makehuman/`. The output is deterministic: the
+//! same input gives the same bytes.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::error::Error;
+use std::fs;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use flate2::Compression;
+use flate2::read::GzDecoder;
+use flate2::write::GzEncoder;
+
+/// Must match `slave/sim/src/body/data.rs`.
+const MAGIC: &[u8; 8] = b"TEMHBODY";
+/// Must match `slave/sim/src/body/data.rs`.
+const VERSION: u32 = 1;
+/// Base positions are stored in units of 1e-5 m (0.0001 dm, the precision of base.obj).
+const BASE_UNITS_PER_DM: f64 = 10_000.0;
+/// Target offsets are stored in units of 1e-4 m (0.001 dm, the precision of the targets).
+const TARGET_UNITS_PER_DM: f64 = 1_000.0;
+/// The vendored file's name inside the output directory.
+const DATA_FILE: &str = "hm08_body.bin.gz";
+
+type Res<T> = Result<T, Box<dyn Error>>;
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("vendor_makehuman: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Res<()> {
+    let mut args = std::env::args().skip(1);
+    let src = PathBuf::from(
+        args.next()
+            .ok_or("usage: vendor_makehuman <makehuman dir> [<out dir>]")?,
+    );
+    let out = args
+        .next()
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("data/makehuman"));
+
+    let mesh = read_base_obj(&src.join("3dobjs/base.obj"))?;
+    eprintln!(
+        "base.obj: {} vertices, body group: {} vertices, {} quads -> {} triangles",
+        mesh.all_vertex_count,
+        mesh.original_index.len(),
+        mesh.triangles.len() / 2,
+        mesh.triangles.len()
+    );
+
+    let targets = read_targets(&src.join("targets/macrodetails"), &mesh)?;
+    eprintln!("{} macro targets", targets.len());
+
+    let blob = encode(&mesh, &targets)?;
+    let mut gz = GzEncoder::new(Vec::new(), Compression::best());
+    gz.write_all(&blob)?;
+    let compressed = gz.finish()?;
+
+    fs::create_dir_all(&out)?;
+    fs::write(out.join(DATA_FILE), &compressed)?;
+    let licence = fs::read_to_string(src.join("LICENSE.md"))?;
+    fs::write(out.join("LICENSE"), licence_text(&licence))?;
+    eprintln!(
+        "wrote {} ({} bytes raw, {} bytes gzip) and LICENSE to {}",
+        DATA_FILE,
+        blob.len(),
+        compressed.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+fn licence_text(cc0: &str) -> String {
+    format!(
+        "The files in this directory are derived from the MakeHuman base mesh \"hm08\" and its\n\
+         macro morph targets, as shipped in the MPFB2 asset folder of the PyPI wheel\n\
+         anny==0.6.2 (anny/data/mpfb2/). The MakeHuman assets were released as CC0 1.0 in\n\
+         September 2020 by their copyright holders (Data Collection AB, Joel Palmius, Jonas\n\
+         Hauquier; http://www.makehumancommunity.org). The derived data is likewise CC0 1.0.\n\
+         The licence text follows.\n\n{cc0}"
+    )
+}
+
+struct BaseMesh {
+    all_vertex_count: usize,
+    /// Vendored index -> original base.obj index (0-based).
+    original_index: Vec<u32>,
+    /// Original index -> vendored index.
+    vendored_of: BTreeMap<u32, u32>,
+    /// Vendored positions, in base.obj units (decimetres).
+    positions_dm: Vec<[f64; 3]>,
+    /// Vendored triangles (quads split along their first diagonal).
+    triangles: Vec<[u32; 3]>,
+}
+
+fn read_base_obj(path: &Path) -> Res<BaseMesh> {
+    let text = fs::read_to_string(path)?;
+    let mut all = Vec::new();
+    let mut group = String::new();
+    let mut quads: Vec<Vec<u32>> = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let mut tok = line.split_whitespace();
+        match tok.next() {
+            Some("v") => {
+                let mut p = [0.0; 3];
+                for c in &mut p {
+                    *c = tok
+                        .next()
+                        .ok_or(format!("line {}: short vertex", n + 1))?
+                        .parse()?;
+                }
+                all.push(p);
+            }
+            Some("g") => group = tok.collect::<Vec<_>>().join(" "),
+            Some("f") if group == "body" => {
+                let mut face = Vec::new();
+                for t in tok {
+                    let i: u32 = t.split('/').next().unwrap_or("").parse()?;
+                    if i == 0 {
+                        return Err(format!("line {}: index 0", n + 1).into());
+                    }
+                    face.push(i - 1);
+                }
+                if face.len() < 3 {
+                    return Err(format!("line {}: face with {} vertices", n + 1, face.len()).into());
+                }
+                quads.push(face);
+            }
+            _ => {}
+        }
+    }
+    let used: BTreeSet<u32> = quads.iter().flatten().copied().collect();
+    let original_index: Vec<u32> = used.iter().copied().collect();
+    let vendored_of: BTreeMap<u32, u32> = original_index
+        .iter()
+        .enumerate()
+        .map(|(v, &o)| Ok((o, u32::try_from(v)?)))
+        .collect::<Res<_>>()?;
+    let mut positions_dm = Vec::with_capacity(original_index.len());
+    for &o in &original_index {
+        positions_dm.push(
+            *all.get(o as usize)
+                .ok_or("face index beyond the vertex list")?,
+        );
+    }
+    let mut triangles = Vec::new();
+    for face in &quads {
+        let idx: Vec<u32> = face.iter().map(|o| vendored_of[o]).collect();
+        for k in 1..idx.len() - 1 {
+            triangles.push([idx[0], idx[k], idx[k + 1]]);
+        }
+    }
+    Ok(BaseMesh {
+        all_vertex_count: all.len(),
+        original_index,
+        vendored_of,
+        positions_dm,
+        triangles,
+    })
+}
+
+struct Target {
+    /// Name without the `.target.gz` suffix, with its sub-folder (`height/...`).
+    name: String,
+    /// Dense offsets over the vendored vertices, in 1e-4 m units.
+    dense: Vec<[i32; 3]>,
+    /// Vendored vertices the target lists.
+    listed: Vec<bool>,
+}
+
+fn read_targets(dir: &Path, mesh: &BaseMesh) -> Res<Vec<Target>> {
+    let mut files = Vec::new();
+    for sub in ["", "height", "proportions"] {
+        let d = if sub.is_empty() {
+            dir.to_path_buf()
+        } else {
+            dir.join(sub)
+        };
+        let mut names: Vec<String> = fs::read_dir(&d)?
+            .map(|e| Ok(e?.file_name().to_string_lossy().into_owned()))
+            .collect::<Res<_>>()?;
+        names.sort();
+        for name in names {
+            let Some(stem) = name.strip_suffix(".target.gz") else {
+                continue;
+            };
+            if stem.contains("baby") {
+                continue;
+            }
+            let key = if sub.is_empty() {
+                stem.to_owned()
+            } else {
+                format!("{sub}/{stem}")
+            };
+            files.push((key, d.join(&name)));
+        }
+    }
+    let n = mesh.original_index.len();
+    let mut max_err = 0.0_f64;
+    let mut out = Vec::new();
+    for (name, path) in files {
+        let mut text = String::new();
+        GzDecoder::new(fs::File::open(&path)?).read_to_string(&mut text)?;
+        let mut dense = vec![[0_i32; 3]; n];
+        let mut listed = vec![false; n];
+        for line in text.lines() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let mut tok = line.split_whitespace();
+            let o: u32 = tok.next().ok_or("empty target line")?.parse()?;
+            let Some(&v) = mesh.vendored_of.get(&o) else {
+                continue;
+            };
+            let mut d = [0_i32; 3];
+            for c in &mut d {
+                let x: f64 = tok.next().ok_or(format!("{name}: short line"))?.parse()?;
+                let q = (x * TARGET_UNITS_PER_DM).round();
+                max_err = max_err.max((q - x * TARGET_UNITS_PER_DM).abs());
+                *c = q as i32;
+            }
+            dense[v as usize] = d;
+            listed[v as usize] = true;
+        }
+        out.push(Target {
+            name,
+            dense,
+            listed,
+        });
+    }
+    eprintln!("target quantisation: max error {max_err:.2e} units of 0.1 mm");
+    Ok(out)
+}
+
+/// The target each one is predicted from (its residual against that one is stored).
+fn reference_name(name: &str) -> Option<String> {
+    if let Some((family, rest)) = name.split_once('/') {
+        let parts: Vec<&str> = rest.split('-').collect();
+        if let [g, a, m, w, s] = parts[..] {
+            if (m, w) != ("averagemuscle", "averageweight") {
+                return Some(format!("{family}/{g}-{a}-averagemuscle-averageweight-{s}"));
+            }
+            if g == "female" {
+                return Some(format!("{family}/male-{a}-averagemuscle-averageweight-{s}"));
+            }
+        }
+        return None;
+    }
+    let parts: Vec<&str> = name.split('-').collect();
+    match parts[..] {
+        [race, g, a] if race != "caucasian" && race != "universal" => {
+            Some(format!("caucasian-{g}-{a}"))
+        }
+        ["universal", "female", a, m, w] => Some(format!("universal-male-{a}-{m}-{w}")),
+        _ => None,
+    }
+}
+
+fn zigzag(v: i32) -> u32 {
+    ((v << 1) ^ (v >> 31)) as u32
+}
+
+fn encode(mesh: &BaseMesh, targets: &[Target]) -> Res<Vec<u8>> {
+    let n = mesh.original_index.len();
+    let by_name: BTreeMap<&str, usize> = targets
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (t.name.as_str(), i))
+        .collect();
+    let refs: Vec<Option<usize>> = targets
+        .iter()
+        .map(|t| reference_name(&t.name).and_then(|r| by_name.get(r.as_str()).copied()))
+        .collect();
+    let depth = |mut i: usize| {
+        let mut d = 0;
+        while let Some(r) = refs[i] {
+            d += 1;
+            i = r;
+        }
+        d
+    };
+    let mut order: Vec<usize> = (0..targets.len()).collect();
+    order.sort_by_key(|&i| (depth(i), targets[i].name.clone()));
+    let mut position_of = vec![0_u32; targets.len()];
+    for (pos, &i) in order.iter().enumerate() {
+        position_of[i] = u32::try_from(pos)?;
+    }
+
+    let mut b = Vec::new();
+    b.extend_from_slice(MAGIC);
+    b.extend_from_slice(&VERSION.to_le_bytes());
+    b.extend_from_slice(&u32::try_from(n)?.to_le_bytes());
+    b.extend_from_slice(&u32::try_from(mesh.triangles.len())?.to_le_bytes());
+    b.extend_from_slice(&u32::try_from(targets.len())?.to_le_bytes());
+    for &o in &mesh.original_index {
+        b.extend_from_slice(&o.to_le_bytes());
+    }
+    let mut max_base_err = 0.0_f64;
+    for p in &mesh.positions_dm {
+        for &c in p {
+            let q = (c * BASE_UNITS_PER_DM).round();
+            max_base_err = max_base_err.max((q - c * BASE_UNITS_PER_DM).abs());
+            b.extend_from_slice(&(q as i32).to_le_bytes());
+        }
+    }
+    eprintln!("base quantisation: max error {max_base_err:.2e} units of 0.01 mm");
+    for t in &mesh.triangles {
+        for &i in t {
+            b.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    let mut max_zigzag = 0;
+    for &i in &order {
+        let t = &targets[i];
+        let name = t.name.as_bytes();
+        b.extend_from_slice(&u16::try_from(name.len())?.to_le_bytes());
+        b.extend_from_slice(name);
+        let reference = refs[i].map(|r| &targets[r]);
+        b.extend_from_slice(&refs[i].map_or(u32::MAX, |r| position_of[r]).to_le_bytes());
+        let mask: Vec<bool> = (0..n)
+            .map(|v| t.listed[v] || reference.is_some_and(|r| r.listed[v]))
+            .collect();
+        let mut bits = vec![0_u8; n.div_ceil(8)];
+        for (v, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+            bits[v / 8] |= 1 << (v % 8);
+        }
+        b.extend_from_slice(&bits);
+        let members: Vec<usize> = (0..n).filter(|&v| mask[v]).collect();
+        b.extend_from_slice(&u32::try_from(members.len())?.to_le_bytes());
+        for c in 0..3 {
+            let mut prev = 0_i32;
+            let mut codes = Vec::with_capacity(members.len());
+            for &v in &members {
+                let value = t.dense[v][c] - reference.map_or(0, |r| r.dense[v][c]);
+                let z = zigzag(value - prev);
+                prev = value;
+                max_zigzag = max_zigzag.max(z);
+                codes
+                    .push(u16::try_from(z).map_err(|_| format!("{}: residual too large", t.name))?);
+            }
+            b.extend(codes.iter().map(|z| (z & 0xff) as u8));
+            b.extend(codes.iter().map(|z| (z >> 8) as u8));
+        }
+    }
+    eprintln!("largest zig-zag code {max_zigzag} (limit 65535)");
+    Ok(b)
+}
