@@ -218,7 +218,11 @@ pub struct LinkedRig {
 impl LinkedRig {
     /// A connected console and ambulance with the rig's robot behind the supervisor.
     pub fn new(rig: Rig) -> LinkedRig {
-        let link = crate::sim::SimLink::connected();
+        LinkedRig::with_link(rig, crate::sim::SimLink::connected())
+    }
+
+    /// The rig behind an already connected `link`.
+    pub fn with_link(rig: Rig, link: crate::sim::SimLink) -> LinkedRig {
         let offset_s = link.elapsed().as_secs_f64() - rig.now_s;
         let mut linked = LinkedRig {
             link,
@@ -239,6 +243,7 @@ impl LinkedRig {
     pub fn tick(&mut self) {
         let now = self.instant(self.rig.now_s);
         self.link.run_until(now);
+        self.link.pump_now();
         while let Some((_, request)) = self.link.exec.get(self.forwarded).cloned() {
             self.forwarded += 1;
             self.rig.request(request);
@@ -249,7 +254,7 @@ impl LinkedRig {
         for (_, event) in &self.rig.events[seen..] {
             self.link.slave.on_controller_event(now, event);
         }
-        if self.rig.trace.len() % 10 == 1 {
+        {
             let sample = self.rig.robot.arm_sample();
             self.link
                 .slave

@@ -214,6 +214,12 @@ impl SimLink {
         self.pump();
     }
 
+    /// Moves what either core queued outside the harness's own calls (for example a local
+    /// emergency stop pressed on the ambulance core) onto the wire and into `exec`.
+    pub fn pump_now(&mut self) {
+        self.pump();
+    }
+
     /// Moves everything both cores queued onto the simulated wire.
     fn pump(&mut self) {
         let now = self.now;

@@ -21,6 +21,11 @@ pub enum SimFault {
         /// Extra axial force, newtons.
         force_n: f64,
     },
+    /// The F/T zero drifts along the probe axis at this rate from now on (thermal drift).
+    SensorDrift {
+        /// Drift rate, N/s.
+        force_n_per_s: f64,
+    },
     /// The joint encoder reports joint `joint` (0-based) this close to its upper limit.
     JointNearLimit {
         /// Joint index, 0-based.
@@ -37,6 +42,7 @@ pub struct FaultState {
     nan: bool,
     spike_n: Option<f64>,
     offset_n: f64,
+    drift_n_per_s: f64,
     joint_near_limit: Option<(usize, f64)>,
 }
 
@@ -48,6 +54,7 @@ impl FaultState {
             SimFault::SensorNan => self.nan = true,
             SimFault::SensorSpike { force_n } => self.spike_n = Some(force_n),
             SimFault::SensorOffset { force_n } => self.offset_n += force_n,
+            SimFault::SensorDrift { force_n_per_s } => self.drift_n_per_s += force_n_per_s,
             SimFault::JointNearLimit {
                 joint,
                 distance_rad,
@@ -55,8 +62,9 @@ impl FaultState {
         }
     }
 
-    /// What the sensor reports given the clean sample.
-    pub fn apply_to_wrench(&mut self, clean: WrenchReading) -> WrenchReading {
+    /// What the sensor reports given the clean sample, one sample every `period_s`.
+    pub fn apply_to_wrench(&mut self, clean: WrenchReading, period_s: f64) -> WrenchReading {
+        self.offset_n += self.drift_n_per_s * period_s;
         let mut sample = clean;
         sample.force_n += Vector3::new(0.0, 0.0, self.offset_n);
         if let Some(extra_n) = self.spike_n.take() {

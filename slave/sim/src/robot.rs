@@ -350,7 +350,7 @@ impl SimRobot {
             force_n: in_tip + self.config.ft_bias_n + noise,
             torque_n_m: torque_noise,
         };
-        self.faults.apply_to_wrench(clean)
+        self.faults.apply_to_wrench(clean, self.config.period_s)
     }
 }
 

@@ -186,6 +186,8 @@ pub struct Controller {
     late_in_row: u32,
     last_reading: Option<RobotReading>,
     last_back_off_s: f64,
+    /// The latest finite force the probe exerts, tared, robot base frame, newtons.
+    force_in_base_n: Vector3<f64>,
     events: VecDeque<ControllerEvent>,
 }
 
@@ -219,6 +221,7 @@ impl Controller {
             late_in_row: 0,
             last_reading: None,
             last_back_off_s: f64::NEG_INFINITY,
+            force_in_base_n: Vector3::zeros(),
             events: VecDeque::new(),
         }
     }
@@ -381,6 +384,10 @@ impl Controller {
         // The cap is checked on every finite raw sample, before any filtering: a spike
         // above the cap backs off too. Better one needless lift than one late one.
         if raw.is_finite() {
+            if let Some(reading) = &self.last_reading {
+                self.force_in_base_n = reading.arm.robot_base_from_probe_tip.rotation
+                    * (raw.force_n - self.bias.force_n);
+            }
             let total_n = (raw.force_n - self.bias.force_n).norm();
             if total_n > self.config.limits.force_cap_n {
                 let detail = format!(
@@ -561,7 +568,7 @@ impl Controller {
                         self.in_contact = false;
                     }
                     let (dp, _) = pose_error(measured, &entry);
-                    if self.depth_m <= 0.0 && dp <= self.config.limits.reach_tolerance_m * 2.0 {
+                    if self.depth_m <= 0.0 && dp <= self.config.limits.reach_tolerance_m {
                         self.in_contact = false;
                         self.hold = Some(entry);
                         self.end_plan();
@@ -872,10 +879,12 @@ impl Controller {
         if already_faulted && reaction != Reaction::BackOff {
             return;
         }
+        let pressing = self.in_contact || matches!(self.phase, Phase::Approaching);
         let what = match reaction {
             Reaction::Hold => "holding",
             Reaction::Retract => "retracting",
-            Reaction::BackOff => "backing off and retracting",
+            Reaction::BackOff if pressing => "backing off and retracting",
+            Reaction::BackOff => "backing off and holding",
         };
         self.events.push_back(ControllerEvent::Fault {
             code,
@@ -888,9 +897,21 @@ impl Controller {
             }
             Reaction::Retract => self.begin_retract(true),
             Reaction::BackOff => {
+                let pressing = self.in_contact || matches!(self.phase, Phase::Approaching);
                 if let Some(reading) = &self.last_reading {
                     let here = reading.arm.robot_base_from_probe_tip;
-                    let back = along_axis(&here, -self.config.back_off_m);
+                    // In contact, lift along the probe axis; in free motion, move away
+                    // from whatever pushes on the probe (the force on it is minus the
+                    // force it exerts).
+                    let away = if pressing {
+                        -probe_axis(&here)
+                    } else {
+                        (-self.force_in_base_n)
+                            .try_normalize(1e-9)
+                            .unwrap_or_else(|| -probe_axis(&here))
+                    };
+                    let mut back = here;
+                    back.translation.vector += away * self.config.back_off_m;
                     if let Some(shaper) = self.shaper.as_mut() {
                         shaper.jump_to(back);
                     }
@@ -902,7 +923,7 @@ impl Controller {
                 if matches!(self.phase, Phase::EStop) {
                     return;
                 }
-                if self.in_contact || self.entry.is_some() && self.running.is_some() {
+                if pressing {
                     self.begin_retract(true);
                 } else {
                     self.end_plan();
