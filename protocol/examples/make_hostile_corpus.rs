@@ -35,6 +35,8 @@ fn plan(waypoints: Vec<Waypoint>) -> Message {
             robot_base_from_goal: Pose::IDENTITY,
             contact_force_n: 5.0,
             max_speed_m_per_s: 0.1,
+            scan: Vec::new(),
+            force_band_n: 1.0,
         }),
     })
 }

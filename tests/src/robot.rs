@@ -162,6 +162,11 @@ impl Rig {
             .collect()
     }
 
+    /// The controller's latest face-imbalance torque about the probe's y axis, N m.
+    pub fn controller_torque_y(&self) -> f64 {
+        self.controller.status().torque_y_n_m
+    }
+
     /// The probe tip pose now (ground truth).
     pub fn tip(&self) -> Isometry3<f64> {
         self.robot.robot_base_from_probe_tip()

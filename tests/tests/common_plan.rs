@@ -35,6 +35,8 @@ pub fn descent(id: u64) -> Plan {
         robot_base_from_goal: end,
         contact_force_n: 5.0,
         max_speed_m_per_s: 0.1,
+        scan: Vec::new(),
+        force_band_n: 1.0,
     }
 }
 

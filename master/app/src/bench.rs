@@ -205,6 +205,8 @@ fn sample_messages() -> Vec<(&'static str, Message)> {
         robot_base_from_goal: pose,
         contact_force_n: 5.0,
         max_speed_m_per_s: 0.1,
+        scan: Vec::new(),
+        force_band_n: 1.0,
     };
     let command = |body| {
         Message::Command(teleecho_protocol::Command {

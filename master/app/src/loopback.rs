@@ -145,7 +145,15 @@ pub async fn demo_exam(
             crate::ConsoleError::ProtocolViolation(format!("approval refused: {reason}"))
         })?;
     let _ = writeln!(out, "{plan_id} accepted for execution by the ambulance");
-    follow_landing(console, out).await?;
+    // The robot loop stopping a landing is an outcome of the exam, not a broken session:
+    // report it and carry on.
+    if let Some(fault) = follow_landing(console, out).await? {
+        let _ = writeln!(
+            out,
+            "{plan_id} stopped by the ambulance ({:?}): {}",
+            fault.code, fault.detail
+        );
+    }
     Ok(ExamSummary {
         plan_id,
         hash,
@@ -194,11 +202,11 @@ fn plan_landing(
 }
 
 /// Follows the approved landing: the modes the ambulance reports, the force it settles at,
-/// then a retraction.
+/// then a retraction. Returns the fault if the robot loop stopped it.
 async fn follow_landing(
     console: &mut crate::Console,
     out: &mut impl std::io::Write,
-) -> Result<(), crate::ConsoleError> {
+) -> Result<Option<teleecho_protocol::Fault>, crate::ConsoleError> {
     use teleecho_master_core::MasterEvent;
     use teleecho_protocol::{CommandBody, ModeRequest, RequestedMode, RobotMode};
 
@@ -211,17 +219,16 @@ async fn follow_landing(
             _ => None,
         }
     };
-    let refused = |fault: teleecho_protocol::Fault| {
-        crate::ConsoleError::ProtocolViolation(format!("the robot loop faulted: {}", fault.detail))
-    };
-    console
+    if let Err(fault) = console
         .wait_for(
             "the probe to touch the skin",
             LANDING,
             mode_is(RobotMode::Contact),
         )
         .await?
-        .map_err(refused)?;
+    {
+        return Ok(Some(fault));
+    }
     let _ = writeln!(out, "in contact; regulating the force");
     // Median of the axial force the ambulance reports over a few seconds of contact.
     let mut forces = Vec::new();
@@ -253,10 +260,12 @@ async fn follow_landing(
             mode: RequestedMode::Retract,
         }))
     })?;
-    console
+    if let Err(fault) = console
         .wait_for("the probe to retract", LANDING, mode_is(RobotMode::Holding))
         .await?
-        .map_err(refused)?;
+    {
+        return Ok(Some(fault));
+    }
     let _ = writeln!(out, "retracted to the entry pose; holding");
-    Ok(())
+    Ok(None)
 }

@@ -13,7 +13,7 @@ mod telemetry;
 pub use command::{Abort, Approval, Command, CommandBody, EStop, ModeRequest, RequestedMode};
 pub use heartbeat::{Heartbeat, HeartbeatEcho};
 pub use hello::{Hello, HelloAck, HelloReject, RejectReason};
-pub use plan::{Plan, PlanHash, Waypoint};
+pub use plan::{Plan, PlanHash, ScanPoint, Waypoint};
 pub use reply::{Ack, Nack, NackReason};
 pub use telemetry::{Fault, FaultCode, RobotMode, RobotState, Status, WrenchSample};
 

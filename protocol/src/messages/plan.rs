@@ -9,7 +9,8 @@ use crate::validate::{self, MAX_WAYPOINTS, Problem, Validate, ValidationError};
 /// A timed probe path in the robot base frame, ending at a landing pose on the patient.
 ///
 /// Layout: `plan_id` varint u64, `label` string, `waypoints` varint count then each
-/// [`Waypoint`], `goal` [`Pose`], `contact_force_n` f64 LE, `max_speed_m_per_s` f64 LE.
+/// [`Waypoint`], `goal` [`Pose`], `contact_force_n` f64 LE, `max_speed_m_per_s` f64 LE,
+/// `scan` varint count then each [`ScanPoint`], `force_band_n` f64 LE.
 /// [`PlanHash::of`] hashes exactly these bytes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
@@ -26,6 +27,24 @@ pub struct Plan {
     /// The highest Cartesian probe speed the path may use, m/s (the ambulance enforces its
     /// own lower cap as well).
     pub max_speed_m_per_s: f64,
+    /// After landing, a scan across the skin (seed 001): points in the landing pose's x-y
+    /// plane, timed from when the contact force has settled. Empty: land and hold.
+    pub scan: Vec<ScanPoint>,
+    /// Half-width `f` of the force band `[F - f, F + f]` the scan keeps (seed 001), newtons.
+    pub force_band_n: f64,
+}
+
+/// One timed point of a scan path.
+///
+/// Layout: `time_from_start_s` f64 LE, `offset_m` 2 f64 LE.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "arbitrary", derive(arbitrary::Arbitrary))]
+pub struct ScanPoint {
+    /// When the probe should be here, seconds after the scan starts.
+    pub time_from_start_s: f64,
+    /// Offset from the landing point along the landing pose's x and y axes (across the
+    /// skin), metres.
+    pub offset_m: [f64; 2],
 }
 
 /// One timed pose on a plan's path.
@@ -115,7 +134,30 @@ impl Validate for Plan {
         }
         validate::pose("plan.robot_base_from_goal", &self.robot_base_from_goal)?;
         validate::in_range("plan.contact_force_n", self.contact_force_n, 0.0, 1000.0)?;
-        validate::in_range("plan.max_speed_m_per_s", self.max_speed_m_per_s, 0.0, 10.0)
+        validate::in_range("plan.max_speed_m_per_s", self.max_speed_m_per_s, 0.0, 10.0)?;
+        validate::in_range("plan.force_band_n", self.force_band_n, 0.0, 100.0)?;
+        validate::max_len("plan.scan", self.scan.len(), MAX_WAYPOINTS)?;
+        let mut previous_s = f64::NEG_INFINITY;
+        for (i, point) in self.scan.iter().enumerate() {
+            let t = point.time_from_start_s;
+            if i == 0 {
+                // A scan starts where the landing settled.
+                validate::in_range("plan.scan.time_from_start_s", t, 0.0, 0.0)?;
+            }
+            validate::in_range("plan.scan.time_from_start_s", t, 0.0, 3600.0)?;
+            if t <= previous_s {
+                return Err(ValidationError {
+                    field: "plan.scan.time_from_start_s",
+                    problem: Problem::NotIncreasing,
+                });
+            }
+            previous_s = t;
+            validate::finite("plan.scan.offset_m", &point.offset_m)?;
+            for offset in point.offset_m {
+                validate::in_range("plan.scan.offset_m", offset, -1.0, 1.0)?;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -141,6 +183,16 @@ impl<'a> arbitrary::Arbitrary<'a> for Plan {
             robot_base_from_goal: Pose::arbitrary(u)?,
             contact_force_n: f64::from(u.int_in_range(0..=2000u16)?) / 100.0,
             max_speed_m_per_s: f64::from(u.int_in_range(0..=500u16)?) / 1000.0,
+            scan: {
+                let count = u.int_in_range(0..=5usize)?;
+                (0..count)
+                    .map(|i| ScanPoint {
+                        time_from_start_s: i as f64,
+                        offset_m: [f64::from(i as u8) * 0.005, 0.0],
+                    })
+                    .collect()
+            },
+            force_band_n: f64::from(u.int_in_range(0..=300u16)?) / 100.0,
         })
     }
 }

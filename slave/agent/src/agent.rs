@@ -56,6 +56,7 @@ pub struct AgentOptions {
 /// A running agent.
 pub struct AgentHandle {
     local_addr: SocketAddr,
+    loop_stats: Arc<crate::loop_stats::LoopStats>,
     exec: broadcast::Sender<ExecRequest>,
     shutdown: watch::Sender<bool>,
     task: JoinHandle<()>,
@@ -65,6 +66,11 @@ impl AgentHandle {
     /// The address actually bound (useful with port 0).
     pub fn local_addr(&self) -> SocketAddr {
         self.local_addr
+    }
+
+    /// The robot loop's timing statistics (tick lateness, work time, missed deadlines).
+    pub fn loop_stats(&self) -> Arc<crate::loop_stats::LoopStats> {
+        Arc::clone(&self.loop_stats)
     }
 
     /// Every request the core hands to the robot loop from now on (for monitoring and tests).
@@ -121,6 +127,7 @@ impl Agent {
         let (from_robot_tx, from_robot) = mpsc::channel(OUTBOX);
         let robot_loop =
             RobotLoop::spawn(Box::new(robot), controller, from_robot_tx, telemetry, epoch)?;
+        let loop_stats = robot_loop.stats();
         let robot = RobotSide {
             robot_loop,
             from_robot,
@@ -141,6 +148,7 @@ impl Agent {
         ));
         Ok(AgentHandle {
             local_addr,
+            loop_stats,
             exec,
             shutdown,
             task,

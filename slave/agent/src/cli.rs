@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use clap::Parser;
+use clap::{Parser, Subcommand};
 use serde::Deserialize;
 use teleecho_link::{FleetFiles, LinkSettings, certified_peer};
 use teleecho_protocol::link::HeartbeatConfig;
@@ -22,6 +22,9 @@ use crate::data_plane::DataPlaneOptions;
 #[derive(Debug, Parser)]
 #[command(name = "teleecho-slave", version)]
 pub struct SlaveArgs {
+    /// A tool instead of running the agent (the flags below are then ignored).
+    #[command(subcommand)]
+    pub command: Option<SlaveTool>,
     /// Run the simulated ambulance (arm, patient, cameras) instead of real hardware.
     /// Required until hardware drivers exist.
     #[arg(long)]
@@ -66,6 +69,39 @@ pub struct SlaveArgs {
     /// The simulated patient does not breathe.
     #[arg(long)]
     pub no_breathing: bool,
+}
+
+/// Tools.
+#[derive(Debug, Subcommand)]
+pub enum SlaveTool {
+    /// Measure the robot loop on this machine (see docs/benchmarks.md).
+    Bench {
+        /// What to measure.
+        #[command(subcommand)]
+        what: BenchTarget,
+    },
+}
+
+/// Benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchTarget {
+    /// The real agent's 1 kHz loop in this process: tick lateness, work, missed periods,
+    /// with zenoh telemetry flowing and a 30 Hz point-cloud stand-in loading the machine.
+    RobotLoop {
+        /// How long to measure, seconds.
+        #[arg(long, default_value_t = 60)]
+        seconds: u64,
+        /// Leave out the point-cloud stand-in (telemetry only).
+        #[arg(long)]
+        no_load: bool,
+    },
+    /// The sans-IO controller's step cost per mode (and the simulator's per tick) over a
+    /// landing run in virtual time.
+    Controller {
+        /// Virtual time to simulate, seconds.
+        #[arg(long, default_value_t = 30.0)]
+        seconds: f64,
+    },
 }
 
 /// The config file: every field optional, same meaning as the flag of the same name.

@@ -5,10 +5,11 @@
 //! [`SlaveCore`]: teleecho_slave_core::SlaveCore
 
 mod agent;
+pub mod bench;
 pub mod cli;
 mod connection;
 pub mod data_plane;
-mod loop_stats;
+pub mod loop_stats;
 pub mod robot_loop;
 
 pub use agent::{Agent, AgentHandle, AgentOptions};

@@ -2,17 +2,29 @@
 
 use clap::Parser;
 use teleecho_slave::Agent;
-use teleecho_slave::cli::SlaveArgs;
+use teleecho_slave::cli::{SlaveArgs, SlaveTool};
 use tracing::{info, warn};
 
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
+    let mut args = SlaveArgs::parse();
+    if let Some(SlaveTool::Bench { what }) = args.command.take() {
+        // The report goes to stdout; logs (warnings only by default) to stderr.
+        tracing_subscriber::fmt()
+            .with_writer(std::io::stderr)
+            .with_env_filter(
+                tracing_subscriber::EnvFilter::try_from_default_env()
+                    .unwrap_or_else(|_| "warn".into()),
+            )
+            .init();
+        return teleecho_slave::bench::run(what, &mut std::io::stdout()).await;
+    }
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .init();
-    let resolved = SlaveArgs::parse().resolve()?;
+    let resolved = args.resolve()?;
     if resolved.options.data_plane.is_none() {
         warn!("no --zenoh-listen or --zenoh-connect: telemetry stays on the control link only");
     }

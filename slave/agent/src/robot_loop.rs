@@ -36,9 +36,10 @@ const SNAPSHOT_EVERY: u64 = 10;
 const POSE_EVERY: u64 = 10;
 /// Wrench on zenoh every this many ticks (500 Hz; the issue asks >= 100 Hz).
 const WRENCH_EVERY: u64 = 2;
-/// The loop sleeps until this long before a deadline and spins the rest, for a tight
-/// period without burning a core.
-const SPIN: Duration = Duration::from_micros(150);
+/// The loop sleeps until this long before a deadline and spins the rest. Zero: sleep
+/// only. On this kind of shared 2-core machine spinning buys tens of microseconds of
+/// lateness and costs a sixth of a core per loop; the controller tolerates ~100 µs.
+const SPIN: Duration = Duration::from_micros(0);
 
 /// What the rest of the agent tells the loop.
 #[derive(Debug)]

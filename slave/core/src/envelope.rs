@@ -166,6 +166,8 @@ mod tests {
             robot_base_from_goal: Pose::from_translation([0.5, 0.0, 0.3]),
             contact_force_n: 5.0,
             max_speed_m_per_s: 0.1,
+            scan: Vec::new(),
+            force_band_n: 1.0,
         }
     }
 

@@ -27,6 +27,8 @@ fn plan(id: u64) -> Plan {
         robot_base_from_goal: pose,
         contact_force_n: 5.0,
         max_speed_m_per_s: 0.1,
+        scan: Vec::new(),
+        force_band_n: 1.0,
     }
 }
 

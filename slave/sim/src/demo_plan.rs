@@ -152,5 +152,7 @@ pub fn path_to(
         robot_base_from_goal: pose_from_isometry(&goal),
         contact_force_n: force_n,
         max_speed_m_per_s: 0.1,
+        scan: Vec::new(),
+        force_band_n: 1.0,
     }
 }

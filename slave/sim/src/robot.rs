@@ -58,6 +58,8 @@ pub struct SimRobotConfig {
     pub ft_bias_n: Vector3<f64>,
     /// Tissue constants.
     pub tissue: TissueModel,
+    /// Half the length of the probe face along its x axis (the transducer array), metres.
+    pub probe_half_width_m: f64,
     /// Seed for the sensor noise.
     pub seed: u64,
 }
@@ -93,6 +95,7 @@ impl Default for SimRobotConfig {
             ft_torque_noise_n_m: 0.002,
             ft_bias_n: Vector3::new(0.12, -0.08, 0.2),
             tissue: TissueModel::default(),
+            probe_half_width_m: 0.02,
             seed: 7,
         }
     }
@@ -123,6 +126,7 @@ pub struct SimRobot {
     rotation: UnitQuaternion<f64>,
     command: Option<CartesianCommand>,
     contact_force_n: Vector3<f64>,
+    contact_torque_n_m: Vector3<f64>,
     faults: FaultState,
     noise: Option<Normal<f64>>,
     torque_noise: Option<Normal<f64>>,
@@ -164,6 +168,7 @@ impl SimRobot {
             rotation: tip.rotation,
             command: None,
             contact_force_n: Vector3::zeros(),
+            contact_torque_n_m: Vector3::zeros(),
             faults: FaultState::default(),
             noise,
             torque_noise,
@@ -258,7 +263,9 @@ impl SimRobot {
         let damping = 2.0 * self.config.damping_ratio * (k * self.config.mass_kg).sqrt();
         let spring = (command.robot_base_from_probe_tip.translation.vector - self.position_m) * k
             - self.velocity_m_per_s * damping;
-        self.contact_force_n = self.tissue_force(dt_s) + self.obstacle_force();
+        let (tissue_force, tissue_torque) = self.tissue_wrench(dt_s);
+        self.contact_force_n = tissue_force + self.obstacle_force();
+        self.contact_torque_n_m = tissue_torque;
         let mut accel = (spring + self.contact_force_n) / self.config.mass_kg;
         let max = self.config.max_accel_m_per_s2;
         if accel.norm() > max {
@@ -274,26 +281,42 @@ impl SimRobot {
             .unwrap_or(target);
     }
 
-    fn tissue_force(&self, dt_s: f64) -> Vector3<f64> {
+    /// The skin's force and torque on the probe (robot base frame, torque about the tip).
+    /// The probe face is a line along its x axis, `probe_half_width_m` either side of the
+    /// tip, pressing at both ends with half the tissue's stiffness each: a face tilted
+    /// against the skin presses harder at one end, which the F/T sensor sees as torque
+    /// about the probe's y axis (seed 001's two-sided force sensing).
+    fn tissue_wrench(&self, dt_s: f64) -> (Vector3<f64>, Vector3<f64>) {
         let Some(skin) = &self.skin else {
-            return Vector3::zeros();
+            return (Vector3::zeros(), Vector3::zeros());
         };
         let bed_from_base = self.config.bed_from_robot_base;
-        let tip_in_bed = bed_from_base
-            .transform_point(&self.position_m.into())
-            .coords;
         let velocity_in_bed = bed_from_base.rotation * self.velocity_m_per_s;
-        let (Some(now), Some(before)) = (
-            skin.skin_at(tip_in_bed.x, tip_in_bed.y, self.t_s),
-            skin.skin_at(tip_in_bed.x, tip_in_bed.y, self.t_s - dt_s),
-        ) else {
-            return Vector3::zeros();
-        };
-        let force_in_bed =
-            self.config
-                .tissue
-                .force_on_probe(&now, &before, &tip_in_bed, &velocity_in_bed, dt_s);
-        bed_from_base.rotation.inverse() * force_in_bed
+        let half_width = self.rotation * Vector3::x() * self.config.probe_half_width_m;
+        let mut force = Vector3::zeros();
+        let mut torque = Vector3::zeros();
+        for arm in [half_width, -half_width] {
+            let point_in_bed = bed_from_base
+                .transform_point(&(self.position_m + arm).into())
+                .coords;
+            let (Some(now), Some(before)) = (
+                skin.skin_at(point_in_bed.x, point_in_bed.y, self.t_s),
+                skin.skin_at(point_in_bed.x, point_in_bed.y, self.t_s - dt_s),
+            ) else {
+                continue;
+            };
+            let force_in_bed = self.config.tissue.force_on_probe(
+                &now,
+                &before,
+                &point_in_bed,
+                &velocity_in_bed,
+                dt_s,
+            ) * 0.5;
+            let force_in_base = bed_from_base.rotation.inverse() * force_in_bed;
+            force += force_in_base;
+            torque += arm.cross(&force_in_base);
+        }
+        (force, torque)
     }
 
     fn obstacle_force(&self) -> Vector3<f64> {
@@ -346,9 +369,11 @@ impl SimRobot {
         let in_tip = self.rotation.inverse() * self.true_force_n();
         let noise = sample3(self.noise.as_ref(), &mut self.rng);
         let torque_noise = sample3(self.torque_noise.as_ref(), &mut self.rng);
+        // Likewise the torque the probe exerts, about the tip.
+        let torque_in_tip = self.rotation.inverse() * -self.contact_torque_n_m;
         let clean = WrenchReading {
             force_n: in_tip + self.config.ft_bias_n + noise,
-            torque_n_m: torque_noise,
+            torque_n_m: torque_in_tip + torque_noise,
         };
         self.faults.apply_to_wrench(clean, self.config.period_s)
     }

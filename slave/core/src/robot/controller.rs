@@ -57,6 +57,15 @@ pub struct ControllerConfig {
     pub retract_distance_m: f64,
     /// Distance jumped back along the probe axis when the force cap is breached, metres.
     pub back_off_m: f64,
+    /// While scanning, the probe tilts about its y axis towards the end of the face that
+    /// presses harder (seed 001's fine adjustment) at this rate per N m of torque, rad/s.
+    pub scan_tilt_gain_rad_per_s_per_n_m: f64,
+    /// Fastest tilt while scanning, rad/s (seed 001 adjusts by at most 0.2 degrees a step).
+    pub scan_tilt_rate_rad_per_s: f64,
+    /// Largest total tilt a scan may add, radians.
+    pub scan_max_tilt_rad: f64,
+    /// Torque below which the face counts as evenly pressed, N m (above the sensor noise).
+    pub scan_tilt_deadband_n_m: f64,
 }
 
 impl Default for ControllerConfig {
@@ -81,6 +90,10 @@ impl Default for ControllerConfig {
             reach_timeout_s: 5.0,
             retract_distance_m: 0.03,
             back_off_m: 0.005,
+            scan_tilt_gain_rad_per_s_per_n_m: 1.0,
+            scan_tilt_rate_rad_per_s: 2f64.to_radians(),
+            scan_max_tilt_rad: 10f64.to_radians(),
+            scan_tilt_deadband_n_m: 0.004,
         }
     }
 }
@@ -94,6 +107,7 @@ enum Phase {
     Taring { started_s: f64 },
     Approaching,
     Contact,
+    Scanning,
     Retracting { then_fault: bool },
     Fault,
     EStop,
@@ -107,6 +121,7 @@ impl Phase {
             Phase::Moving { .. } | Phase::Taring { .. } => RobotMode::Moving,
             Phase::Approaching => RobotMode::Approaching,
             Phase::Contact => RobotMode::Contact,
+            Phase::Scanning => RobotMode::Scanning,
             Phase::Retracting { .. } => RobotMode::Retracting,
             Phase::Fault => RobotMode::Fault,
             Phase::EStop => RobotMode::EStop,
@@ -117,7 +132,11 @@ impl Phase {
     fn is_active(self) -> bool {
         matches!(
             self,
-            Phase::Moving { .. } | Phase::Taring { .. } | Phase::Approaching | Phase::Contact
+            Phase::Moving { .. }
+                | Phase::Taring { .. }
+                | Phase::Approaching
+                | Phase::Contact
+                | Phase::Scanning
         )
     }
 }
@@ -148,6 +167,8 @@ pub struct ControllerStatus {
     pub in_contact: bool,
     /// Whether the link to the commanding console is considered lost.
     pub link_lost: bool,
+    /// Torque about the probe's y axis: how unevenly the face presses, N m.
+    pub torque_y_n_m: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -188,6 +209,14 @@ pub struct Controller {
     last_back_off_s: f64,
     /// The latest finite force the probe exerts, tared, robot base frame, newtons.
     force_in_base_n: Vector3<f64>,
+    /// Torque about the probe's y axis from the latest good sample, N m.
+    torque_y_n_m: f64,
+    /// How far along its timeline the scan is, seconds (it pauses out of the force band).
+    scan_time_s: f64,
+    /// Tilt the scan added about the probe's y axis, radians.
+    scan_tilt_rad: f64,
+    /// Where the scan started: the entry pose above the landing point.
+    scan_origin: Option<Isometry3<f64>>,
     events: VecDeque<ControllerEvent>,
 }
 
@@ -222,6 +251,10 @@ impl Controller {
             last_reading: None,
             last_back_off_s: f64::NEG_INFINITY,
             force_in_base_n: Vector3::zeros(),
+            torque_y_n_m: 0.0,
+            scan_time_s: 0.0,
+            scan_tilt_rad: 0.0,
+            scan_origin: None,
             events: VecDeque::new(),
         }
     }
@@ -251,6 +284,7 @@ impl Controller {
             setpoint_n: self.force_loop.as_ref().map_or(0.0, ForceLoop::setpoint_n),
             in_contact: self.in_contact,
             link_lost: self.link_lost,
+            torque_y_n_m: self.torque_y_n_m,
         }
     }
 
@@ -414,6 +448,7 @@ impl Controller {
             self.tare_sum += sample.force_n;
             self.tare_samples += 1;
         }
+        self.torque_y_n_m = sample.torque_n_m.y - self.bias.torque_n_m.y;
         let axial_n = sample.force_n.z - self.bias.force_n.z;
         self.filtered
             .update(axial_n, dt_s, self.config.gains.filter_hz);
@@ -531,6 +566,12 @@ impl Controller {
                 if force_n.is_some_and(|f| f >= self.config.touch_n) {
                     self.in_contact = true;
                     self.depth_m = self.measured_depth(measured);
+                    // The commanded pose leads the compliant arm by its lag; carrying that
+                    // lead and the approach speed into contact would overshoot. Restart the
+                    // command at the touching pose, at rest.
+                    if let (Some(entry), Some(shaper)) = (self.entry, self.shaper.as_mut()) {
+                        shaper.jump_to(along_axis(&entry, self.depth_m));
+                    }
                     let start_n = force_n.unwrap_or(0.0);
                     let target_n = self.running.as_ref().map_or(0.0, |r| r.checked.force_n);
                     self.force_loop = Some(ForceLoop::new(self.config.gains, start_n, target_n));
@@ -539,21 +580,23 @@ impl Controller {
                 self.check_depth();
             }
             Phase::Contact => {
-                let cap = self.config.limits.force_cap_n * self.config.limits.force_soft_share;
-                let may_press = force_n.is_some_and(|f| f < cap);
-                let max_speed = self.config.limits.contact_axial_speed_m_per_s;
-                let rate = match (&mut self.force_loop, force_n) {
-                    (Some(force_loop), Some(_)) => {
-                        force_loop.update(&self.filtered, dt_s, max_speed, may_press)
-                    }
-                    _ => 0.0,
-                };
+                let rate = self.regulate(force_n, dt_s);
                 self.depth_m += rate * dt_s;
                 if let Some(entry) = self.entry {
                     desired = along_axis(&entry, self.depth_m);
                     velocity = probe_axis(&entry) * rate;
                 }
                 self.watch_landing(now_s, force_n);
+                self.check_depth();
+            }
+            Phase::Scanning => {
+                let rate = self.regulate(force_n, dt_s);
+                self.depth_m += rate * dt_s;
+                if let Some((pose, lateral)) = self.scan_step(force_n, dt_s) {
+                    desired = along_axis(&pose, self.depth_m);
+                    velocity = lateral + probe_axis(&pose) * rate;
+                    self.entry = Some(pose);
+                }
                 self.check_depth();
             }
             Phase::Retracting { then_fault } => {
@@ -582,6 +625,61 @@ impl Controller {
             }
         }
         self.shape(&desired, &velocity, dt_s);
+    }
+
+    /// The force loop's depth rate this tick (0 without a usable force).
+    fn regulate(&mut self, force_n: Option<f64>, dt_s: f64) -> f64 {
+        let cap = self.config.limits.force_cap_n * self.config.limits.force_soft_share;
+        let may_press = force_n.is_some_and(|f| f < cap);
+        let max_speed = self.config.limits.contact_axial_speed_m_per_s;
+        match (&mut self.force_loop, force_n) {
+            (Some(force_loop), Some(_)) => {
+                force_loop.update(&self.filtered, dt_s, max_speed, may_press)
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Advances the scan (seed 001): along its timeline only while the force is inside the
+    /// band, tilting towards the end of the face that presses harder. Returns the entry
+    /// pose moved across the skin and the lateral velocity; ends the scan (back to Contact,
+    /// holding the force at the last point) when the timeline is done.
+    fn scan_step(
+        &mut self,
+        force_n: Option<f64>,
+        dt_s: f64,
+    ) -> Option<(Isometry3<f64>, Vector3<f64>)> {
+        let running = self.running.as_ref()?;
+        let origin = self.scan_origin?;
+        let checked = &running.checked;
+        let in_band = force_n.is_some_and(|f| (f - checked.force_n).abs() <= checked.force_band_n);
+        if in_band {
+            self.scan_time_s += dt_s;
+        }
+        let (offset, rate) = checked.scan_sample(self.scan_time_s);
+        let goal_rotation = checked.goal.rotation;
+        let torque = self.torque_y_n_m;
+        let cfg = &self.config;
+        if torque.abs() > cfg.scan_tilt_deadband_n_m {
+            let rate_rad = (-cfg.scan_tilt_gain_rad_per_s_per_n_m * torque)
+                .clamp(-cfg.scan_tilt_rate_rad_per_s, cfg.scan_tilt_rate_rad_per_s);
+            self.scan_tilt_rad = (self.scan_tilt_rad + rate_rad * dt_s)
+                .clamp(-cfg.scan_max_tilt_rad, cfg.scan_max_tilt_rad);
+        }
+        let mut pose = origin;
+        pose.translation.vector += goal_rotation * Vector3::new(offset[0], offset[1], 0.0);
+        pose.rotation = origin.rotation
+            * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::y_axis(), self.scan_tilt_rad);
+        let lateral = if in_band {
+            goal_rotation * Vector3::new(rate[0], rate[1], 0.0)
+        } else {
+            Vector3::zeros()
+        };
+        if self.scan_time_s >= checked.scan_duration_s() {
+            self.entry = Some(pose);
+            self.set_phase(Phase::Contact);
+        }
+        Some((pose, lateral))
     }
 
     fn shape(&mut self, desired: &Isometry3<f64>, velocity: &Vector3<f64>, dt_s: f64) {
@@ -644,7 +742,12 @@ impl Controller {
 
     fn bounds(&self) -> MotionBounds {
         let l = &self.config.limits;
-        if self.in_contact || matches!(self.phase, Phase::Approaching | Phase::Contact) {
+        if self.in_contact
+            || matches!(
+                self.phase,
+                Phase::Approaching | Phase::Contact | Phase::Scanning
+            )
+        {
             MotionBounds {
                 speed_m_per_s: l.contact_axial_speed_m_per_s,
                 accel_m_per_s2: l.contact_accel_m_per_s2,
@@ -753,10 +856,17 @@ impl Controller {
             && !running.landed
         {
             running.landed = true;
+            let scan = !running.checked.scan.is_empty();
             self.events.push_back(ControllerEvent::Landed {
                 plan_id: running.checked.plan_id,
                 force_n,
             });
+            if scan {
+                self.scan_time_s = 0.0;
+                self.scan_tilt_rad = 0.0;
+                self.scan_origin = self.entry;
+                self.set_phase(Phase::Scanning);
+            }
         }
     }
 

@@ -25,8 +25,8 @@ pub struct ForceGains {
 impl Default for ForceGains {
     fn default() -> Self {
         ForceGains {
-            kp_m_per_s_per_n: 0.02,
-            ki_m_per_s_per_n_s: 0.05,
+            kp_m_per_s_per_n: 0.03,
+            ki_m_per_s_per_n_s: 0.08,
             kd_m_per_n: 0.0004,
             filter_hz: 40.0,
             setpoint_ramp_n_per_s: 15.0,

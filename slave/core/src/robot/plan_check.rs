@@ -48,9 +48,39 @@ pub struct CheckedPlan {
     pub force_n: f64,
     /// Time of the last waypoint, seconds.
     pub duration_s: f64,
+    /// The scan after landing: (seconds from its start, offset across the skin along the
+    /// goal's x and y axes, metres). Empty: land and hold.
+    pub scan: Vec<(f64, [f64; 2])>,
+    /// Half-width of the force band the scan keeps, newtons.
+    pub force_band_n: f64,
 }
 
 impl CheckedPlan {
+    /// The scan offset and its rate at `t_s` into the scan (held at the ends), metres and
+    /// m/s along the goal's x and y axes.
+    pub fn scan_sample(&self, t_s: f64) -> ([f64; 2], [f64; 2]) {
+        let Some(&(_, first)) = self.scan.first() else {
+            return ([0.0; 2], [0.0; 2]);
+        };
+        if t_s <= 0.0 {
+            return (first, [0.0; 2]);
+        }
+        for pair in self.scan.windows(2) {
+            let [(ta, a), (tb, b)] = pair else { continue };
+            if t_s <= *tb {
+                let s = (t_s - ta) / (tb - ta);
+                let rate = [(b[0] - a[0]) / (tb - ta), (b[1] - a[1]) / (tb - ta)];
+                return ([a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s], rate);
+            }
+        }
+        (self.scan.last().map_or([0.0; 2], |&(_, p)| p), [0.0; 2])
+    }
+
+    /// When the scan ends, seconds from its start (0 without a scan).
+    pub fn scan_duration_s(&self) -> f64 {
+        self.scan.last().map_or(0.0, |&(t, _)| t)
+    }
+
     /// The pose and velocity the plan asks for at `t_s` (held at the ends).
     pub fn sample(&self, t_s: f64) -> (Isometry3<f64>, Vector3<f64>) {
         let Some(&(first_t, first)) = self.waypoints.first() else {
@@ -137,6 +167,13 @@ pub enum PlanRefusal {
         /// Angle, degrees.
         angle_deg: f64,
     },
+    /// The scan moves across the skin faster than the contact limit (seed 001: 6.5 mm/s),
+    /// strays too far from the landing point, or leaves the patient.
+    #[error("scan: {detail}")]
+    Scan {
+        /// What is wrong.
+        detail: String,
+    },
     /// The arm cannot reach a path pose within its joint limits and margin.
     #[error("arm cannot reach the path at {at_s:.2} s: {detail}")]
     Reach {
@@ -201,8 +238,15 @@ pub fn check_plan(
         entry_height_m,
         force_n: plan.contact_force_n,
         duration_s,
+        scan: plan
+            .scan
+            .iter()
+            .map(|p| (p.time_from_start_s, p.offset_m))
+            .collect(),
+        force_band_n: plan.force_band_n,
     };
-    check_path(&checked, limits, arm, surface, now)?;
+    let seed = check_path(&checked, limits, arm, surface, now)?;
+    check_scan(&checked, limits, arm, surface, &seed)?;
     Ok(checked)
 }
 
@@ -282,13 +326,14 @@ fn check_goal(goal: &Isometry3<f64>, surface: &SurfaceView) -> Result<(), PlanRe
     Ok(())
 }
 
+/// Checks the free path and the approach; returns the joint angles at the goal.
 fn check_path(
     plan: &CheckedPlan,
     limits: &RobotLimits,
     arm: &Arm,
     surface: &SurfaceView,
     now: &ArmSample,
-) -> Result<(), PlanRefusal> {
+) -> Result<[f64; 7], PlanRefusal> {
     let mut seed = now.joint_positions_rad;
     let mut since_ik_m = f64::INFINITY;
     let mut since_ik_rad = 0.0;
@@ -317,8 +362,63 @@ fn check_path(
     // The approach: from the entry pose down to the goal and past it by the depth limit.
     let depth_m = plan.entry_height_m + limits.max_depth_past_goal_m;
     let deepest = super::pose::along_axis(&plan.entry, depth_m);
-    reach(arm, &plan.goal, &seed, plan.duration_s)?;
+    let at_goal = reach(arm, &plan.goal, &seed, plan.duration_s)?;
     reach(arm, &deepest, &seed, plan.duration_s)?;
+    Ok(at_goal)
+}
+
+/// Farthest a scan may stray from its landing point, metres.
+const MAX_SCAN_OFFSET_M: f64 = 0.1;
+
+/// The scan: slow enough across the skin, near the landing point, on the patient the slave
+/// sees, and reachable all along (IK seeded from the landing posture).
+fn check_scan(
+    plan: &CheckedPlan,
+    limits: &RobotLimits,
+    arm: &Arm,
+    surface: &SurfaceView,
+    seed: &[f64; 7],
+) -> Result<(), PlanRefusal> {
+    let refuse = |detail: String| PlanRefusal::Scan { detail };
+    if plan.scan.is_empty() {
+        return Ok(());
+    }
+    if !(plan.force_band_n > 0.0 && plan.force_band_n < plan.force_n) {
+        return Err(refuse(format!(
+            "force band {:.2} N must be positive and below the {:.2} N setpoint",
+            plan.force_band_n, plan.force_n
+        )));
+    }
+    let mut seed = *seed;
+    for (i, pair) in plan.scan.windows(2).enumerate() {
+        let [(ta, a), (tb, b)] = pair else { continue };
+        let length_m = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let speed = length_m / (tb - ta);
+        if speed > limits.contact_speed_m_per_s * 1.01 {
+            return Err(refuse(format!(
+                "segment {i} moves at {:.1} mm/s, above the {:.1} mm/s contact limit",
+                speed * 1e3,
+                limits.contact_speed_m_per_s * 1e3
+            )));
+        }
+    }
+    for &(t_s, offset) in &plan.scan {
+        let distance_m = offset[0].hypot(offset[1]);
+        if distance_m > MAX_SCAN_OFFSET_M {
+            return Err(refuse(format!(
+                "point at {t_s:.1} s is {:.0} mm from the landing point (at most {:.0} mm)",
+                distance_m * 1e3,
+                MAX_SCAN_OFFSET_M * 1e3
+            )));
+        }
+        let mut pose = plan.goal;
+        pose.translation.vector += plan.goal.rotation * Vector3::new(offset[0], offset[1], 0.0);
+        let point = Point3::from(pose.translation.vector);
+        if surface.surface_point_below(&point).is_none() {
+            return Err(refuse(format!("point at {t_s:.1} s is off the patient")));
+        }
+        seed = reach(arm, &pose, &seed, plan.duration_s + t_s)?;
+    }
     Ok(())
 }
 
