@@ -94,3 +94,21 @@ pub fn peer_certificate_check(data: &[u8]) {
     let chain = [rustls::pki_types::CertificateDer::from(data.to_vec())];
     let _ = teleecho_link::certified_peer(&chain);
 }
+
+/// Any bytes as a ROS 2 CDR payload (zenoh telemetry): decoding a `PoseStamped` or a
+/// `WrenchStamped` returns a typed error, or a message that re-encodes to bytes decoding to
+/// the same message.
+pub fn decode_cdr_check(data: &[u8]) {
+    use teleecho_protocol::ros2::{PoseStamped, WrenchStamped};
+    if let Ok(pose) = PoseStamped::decode_cdr(data) {
+        let bytes = pose.encode_cdr().expect("a decoded pose re-encodes");
+        assert_eq!(PoseStamped::decode_cdr(&bytes).expect("and decodes"), pose);
+    }
+    if let Ok(wrench) = WrenchStamped::decode_cdr(data) {
+        let bytes = wrench.encode_cdr().expect("a decoded wrench re-encodes");
+        assert_eq!(
+            WrenchStamped::decode_cdr(&bytes).expect("and decodes"),
+            wrench
+        );
+    }
+}

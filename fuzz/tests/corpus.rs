@@ -70,6 +70,11 @@ fn peer_certificate_target_survives_the_corpus() {
 }
 
 #[test]
+fn decode_cdr_target_survives_the_corpus() {
+    run_target(env!("CARGO_BIN_EXE_decode_cdr"));
+}
+
+#[test]
 fn checks_hold_on_the_corpus_in_process() {
     for file in corpus() {
         let bytes = std::fs::read(&file).expect("read");
@@ -78,5 +83,6 @@ fn checks_hold_on_the_corpus_in_process() {
         teleecho_fuzz::roundtrip_check(&bytes);
         teleecho_fuzz::config_file_check(&bytes);
         teleecho_fuzz::peer_certificate_check(&bytes);
+        teleecho_fuzz::decode_cdr_check(&bytes);
     }
 }
