@@ -568,3 +568,111 @@ fn a_measured_speed_far_above_the_limit_holds() {
     assert_eq!(rig.controller.mode(), RobotMode::Fault);
     let _ = pose_from_isometry(&rig.tip());
 }
+
+// ---- State-machine corners -----------------------------------------------------------------
+
+#[test]
+fn nothing_but_a_release_moves_the_arm_during_an_estop_in_contact() {
+    let mut rig = rig();
+    let again = plan(&rig, 5);
+    let first = plan(&rig, 1);
+    rig.run_plan(first);
+    rig.run_until(30.0, |r| {
+        r.events
+            .iter()
+            .any(|(_, e)| matches!(e, ControllerEvent::Landed { .. }))
+    })
+    .expect("lands");
+    rig.request(ExecRequest::EStop {
+        reason: "button".into(),
+    });
+    rig.run_for(0.2);
+    let held = rig.tip();
+    for request in [ExecRequest::Abort, ExecRequest::Retract, ExecRequest::Hold] {
+        rig.request(request);
+        rig.run_for(0.5);
+        assert_eq!(rig.controller.mode(), RobotMode::EStop);
+    }
+    rig.run_plan(again);
+    rig.run_for(0.5);
+    assert_eq!(rig.controller.mode(), RobotMode::EStop);
+    // Only the skin's breathing moves the compliant arm.
+    let moved = (rig.tip().translation.vector - held.translation.vector).norm();
+    assert!(moved < 0.003, "moved {moved:.4} m");
+    // Released, then asked to retract: it lifts from where it is, never presses back in.
+    rig.request(ExecRequest::EStopClear);
+    let released_s = rig.now_s;
+    rig.request(ExecRequest::Retract);
+    rig.run_until(10.0, |r| r.controller.mode() == RobotMode::Holding)
+        .expect("retracts");
+    let after: f64 = rig
+        .trace
+        .iter()
+        .filter(|r| r.t_s >= released_s)
+        .map(|r| r.true_axial_n)
+        .fold(0.0, f64::max);
+    let before: f64 = rig
+        .trace
+        .iter()
+        .filter(|r| r.t_s < released_s && r.t_s > released_s - 0.5)
+        .map(|r| r.true_axial_n)
+        .fold(0.0, f64::max);
+    assert!(
+        after <= before + 0.5,
+        "pressed to {after:.2} N after release"
+    );
+    assert_under_cap(&rig);
+}
+
+#[test]
+fn retract_in_free_motion_stops_instead_of_heading_for_the_entry_pose() {
+    let mut rig = moving();
+    rig.request(ExecRequest::Retract);
+    rig.run_for(1.0);
+    assert_eq!(rig.controller.mode(), RobotMode::Holding);
+    assert!(speed(&rig) < 1e-3);
+}
+
+#[test]
+fn a_hold_cannot_cancel_a_faults_retraction() {
+    let mut rig = landed();
+    rig.robot.inject(SimFault::SensorStuck);
+    rig.run_until(1.0, |r| r.controller.mode() == RobotMode::Retracting)
+        .expect("retracts");
+    rig.request(ExecRequest::Hold);
+    rig.tick();
+    assert_eq!(rig.controller.mode(), RobotMode::Retracting);
+    rig.run_until(10.0, |r| r.controller.mode() == RobotMode::Fault)
+        .expect("the retraction completes");
+}
+
+#[test]
+fn a_non_finite_arm_sample_holds_and_never_reaches_the_command() {
+    let mut rig = moving();
+    let mut reading: RobotReading = rig.robot.read().expect("reads");
+    reading.arm.robot_base_from_probe_tip.translation.vector.x = f64::NAN;
+    let command = rig.controller.step(rig.now_s, &reading);
+    assert!(
+        command
+            .robot_base_from_probe_tip
+            .translation
+            .vector
+            .iter()
+            .all(|v| v.is_finite())
+    );
+    assert_eq!(rig.controller.mode(), RobotMode::Fault);
+}
+
+#[test]
+fn a_plan_is_refused_while_the_network_side_is_silent() {
+    let mut rig = rig();
+    rig.link_alive = false;
+    rig.run_for(0.5);
+    let plan = plan(&rig, 1);
+    rig.run_plan(plan);
+    rig.tick();
+    assert!(rig.events.iter().any(
+        |(_, e)| matches!(e, ControllerEvent::PlanRefused { detail, .. } if detail.contains("link"))
+    ));
+    assert_eq!(rig.controller.mode(), RobotMode::Idle);
+}

@@ -278,7 +278,7 @@ async fn run_core(
             }
             _ = pulse.tick() => {
                 if core.commander_alive() {
-                    robot.robot_loop.send(ToRobot::LinkAlive);
+                    robot.robot_loop.link_alive(clock::now());
                 }
             }
             _ = shutdown.changed() => break,

@@ -46,8 +46,6 @@ const SPIN: Duration = Duration::from_micros(0);
 pub enum ToRobot {
     /// A request from the supervisor.
     Exec(ExecRequest),
-    /// The commanding console was heard (the loop's own watchdog feeds on these).
-    LinkAlive,
     /// A new view of the patient surface.
     Surface(Arc<SurfaceView>),
     /// Stop the loop; the arm holds its last rest pose.
@@ -84,6 +82,11 @@ pub struct Telemetry {
 /// The handle the agent keeps.
 pub struct RobotLoop {
     inbox: SyncSender<ToRobot>,
+    /// When the commanding console was last heard, microseconds since the loop's epoch
+    /// plus one (0: never). An atomic rather than a queued message: pulses can never fill
+    /// the inbox ahead of an e-stop, and a stale pulse cannot pass for a fresh one.
+    pulse_us: Arc<AtomicU64>,
+    epoch: Instant,
     thread: Option<JoinHandle<()>>,
     stats: Arc<LoopStats>,
     dropped_requests: AtomicU64,
@@ -102,6 +105,8 @@ impl RobotLoop {
         let (inbox, requests) = sync_channel(INBOX);
         let stats = Arc::new(LoopStats::new(controller.config().period_s));
         let thread_stats = Arc::clone(&stats);
+        let pulse_us = Arc::new(AtomicU64::new(0));
+        let thread_pulse = Arc::clone(&pulse_us);
         let thread = std::thread::Builder::new()
             .name("robot-loop".into())
             .spawn(move || {
@@ -113,11 +118,15 @@ impl RobotLoop {
                     telemetry,
                     stats: thread_stats,
                     epoch,
+                    pulse_us: thread_pulse,
+                    last_pulse_us: 0,
                 };
                 state.run();
             })?;
         Ok(RobotLoop {
             inbox,
+            pulse_us,
+            epoch,
             thread: Some(thread),
             stats,
             dropped_requests: AtomicU64::new(0),
@@ -137,6 +146,13 @@ impl RobotLoop {
                 false
             }
         }
+    }
+
+    /// The commanding console was heard at `at` (feeds the loop's own watchdog).
+    pub fn link_alive(&self, at: Instant) {
+        let us = u64::try_from(at.saturating_duration_since(self.epoch).as_micros())
+            .unwrap_or(u64::MAX - 1);
+        self.pulse_us.fetch_max(us + 1, Ordering::Relaxed);
     }
 
     /// The loop's timing statistics.
@@ -176,6 +192,8 @@ struct LoopState {
     telemetry: Option<Telemetry>,
     stats: Arc<LoopStats>,
     epoch: Instant,
+    pulse_us: Arc<AtomicU64>,
+    last_pulse_us: u64,
 }
 
 impl LoopState {
@@ -225,13 +243,18 @@ impl LoopState {
         }
     }
 
-    /// Applies every queued message; false once the loop must stop.
+    /// Applies every queued message and the latest link pulse; false once the loop must stop.
     fn drain_inbox(&mut self) -> bool {
+        let pulse = self.pulse_us.load(Ordering::Relaxed);
+        if pulse != self.last_pulse_us {
+            self.last_pulse_us = pulse;
+            // The pulse's own time, so a late-read pulse is not younger than it is.
+            self.controller.link_alive((pulse - 1) as f64 / 1e6);
+        }
         loop {
             let now_s = (clock::now() - self.epoch).as_secs_f64();
             match self.requests.try_recv() {
                 Ok(ToRobot::Exec(request)) => self.controller.handle(now_s, request),
-                Ok(ToRobot::LinkAlive) => self.controller.link_alive(now_s),
                 Ok(ToRobot::Surface(surface)) => self.controller.set_surface(surface),
                 Ok(ToRobot::Shutdown) | Err(TryRecvError::Disconnected) => return false,
                 Err(TryRecvError::Empty) => return true,

@@ -223,6 +223,14 @@ impl Supervisor {
                 detail: format!("{active} is running; abort it first"),
             });
         }
+        if matches!(
+            self.mode,
+            RobotMode::Approaching | RobotMode::Contact | RobotMode::Scanning
+        ) {
+            return Err(NackReason::InvalidState {
+                detail: "the probe is on the patient; retract first".into(),
+            });
+        }
         self.envelope
             .check(&plan)
             .map_err(|violation| NackReason::OutsideEnvelope {

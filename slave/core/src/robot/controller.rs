@@ -198,6 +198,7 @@ pub struct Controller {
     sensor_ok: bool,
     bias: WrenchReading,
     tare_sum: Vector3<f64>,
+    tare_torque_sum: Vector3<f64>,
     tare_samples: u32,
     in_contact: bool,
     settled_since_s: Option<f64>,
@@ -217,6 +218,12 @@ pub struct Controller {
     scan_tilt_rad: f64,
     /// Where the scan started: the entry pose above the landing point.
     scan_origin: Option<Isometry3<f64>>,
+    /// Deepest commanded depth below the entry pose allowed in approach and contact,
+    /// metres; kept after the plan ends (a hold in contact).
+    max_depth_m: Option<f64>,
+    /// The loop's own watchdog tripped (the core task's pulses stopped); fresh pulses
+    /// clear it.
+    watchdog_tripped: bool,
     events: VecDeque<ControllerEvent>,
 }
 
@@ -241,6 +248,7 @@ impl Controller {
             sensor_ok: true,
             bias: WrenchReading::ZERO,
             tare_sum: Vector3::zeros(),
+            tare_torque_sum: Vector3::zeros(),
             tare_samples: 0,
             in_contact: false,
             settled_since_s: None,
@@ -255,6 +263,8 @@ impl Controller {
             scan_time_s: 0.0,
             scan_tilt_rad: 0.0,
             scan_origin: None,
+            max_depth_m: None,
+            watchdog_tripped: false,
             events: VecDeque::new(),
         }
     }
@@ -302,16 +312,46 @@ impl Controller {
     /// pulses for `watchdog_timeout_s` the loop reacts as to a lost link.
     pub fn link_alive(&mut self, now_s: f64) {
         self.last_link_pulse_s = Some(now_s);
+        if self.watchdog_tripped {
+            // Only the loop's own watchdog saw the silence; the supervisor never lost the
+            // console, so it will send no LinkRestored. Nothing resumes by itself.
+            self.watchdog_tripped = false;
+            self.link_lost = false;
+        }
     }
 
     /// Handles one request from the supervisor at `now_s`.
     pub fn handle(&mut self, now_s: f64, request: ExecRequest) {
+        // A latched e-stop ignores everything but another e-stop, its release, and the
+        // link state; nothing else may move the arm.
+        if matches!(self.phase, Phase::EStop)
+            && !matches!(
+                request,
+                ExecRequest::EStop { .. }
+                    | ExecRequest::EStopClear
+                    | ExecRequest::LinkLost
+                    | ExecRequest::LinkRestored
+            )
+        {
+            if let ExecRequest::RunPlan(approved) = &request {
+                self.events.push_back(ControllerEvent::PlanRefused {
+                    plan_id: approved.plan.plan_id,
+                    detail: "emergency stop latched".into(),
+                });
+            }
+            return;
+        }
+        let pressing = self.in_contact || matches!(self.phase, Phase::Approaching);
+        let fault_retract = matches!(self.phase, Phase::Retracting { then_fault: true });
         match request {
             ExecRequest::RunPlan(approved) => self.start_plan(now_s, &approved),
-            ExecRequest::Abort => {
-                if self.in_contact || matches!(self.phase, Phase::Approaching) {
+            ExecRequest::Abort | ExecRequest::Retract => {
+                if fault_retract {
+                    // Already retracting from a fault: keep going.
+                } else if pressing {
                     self.begin_retract(false);
-                } else if !matches!(self.phase, Phase::EStop) {
+                } else {
+                    // In free motion there is nothing to lift from: stop where it is.
                     self.stop_and_hold();
                 }
             }
@@ -322,21 +362,15 @@ impl Controller {
                 }
             }
             ExecRequest::Hold => {
-                if !matches!(self.phase, Phase::EStop) {
-                    if self.in_contact {
-                        self.end_plan();
-                        // In contact, holding means keeping the force, not the pose: a
-                        // breathing chest would otherwise swing it.
-                        self.set_phase(Phase::Contact);
-                    } else {
-                        self.stop_and_hold();
-                    }
+                if matches!(self.phase, Phase::Contact | Phase::Scanning) {
+                    self.end_plan();
+                    // In contact, holding means keeping the force, not the pose: a
+                    // breathing chest would otherwise swing it.
+                    self.set_phase(Phase::Contact);
+                } else if !pressing && !fault_retract {
+                    self.stop_and_hold();
                 }
-            }
-            ExecRequest::Retract => {
-                if !matches!(self.phase, Phase::EStop) {
-                    self.begin_retract(false);
-                }
+                // A hold cannot cancel a fault's retraction or an approach's lift-off.
             }
             ExecRequest::Idle => {
                 if matches!(self.phase, Phase::Holding | Phase::Idle) && !self.in_contact {
@@ -351,7 +385,18 @@ impl Controller {
     /// One control tick at `now_s` (seconds on the loop's monotonic clock) with this tick's
     /// measurements. Returns the command for the arm.
     pub fn step(&mut self, now_s: f64, reading: &RobotReading) -> CartesianCommand {
-        let dt_s = self.tick_interval(now_s);
+        let (dt_s, dt_raw_s) = self.tick_interval(now_s);
+        if !arm_sample_finite(&reading.arm) {
+            // Never copy a broken sample into a command: keep the last good one and stop.
+            if !matches!(self.phase, Phase::Fault | Phase::EStop) {
+                self.breach(
+                    FaultCode::Sensor,
+                    "arm state is not finite".into(),
+                    Reaction::Hold,
+                );
+            }
+            return self.command();
+        }
         let measured = reading.arm.robot_base_from_probe_tip;
         if self.shaper.is_none() {
             self.shaper = Some(Shaper::at(measured));
@@ -359,7 +404,7 @@ impl Controller {
         }
         self.last_reading = Some(reading.clone());
         self.watch_link(now_s);
-        let force_n = self.sense_force(now_s, dt_s, &reading.wrench);
+        let force_n = self.sense_force(now_s, dt_raw_s, &reading.wrench);
         self.check_arm(reading);
         if let Some(force_n) = force_n {
             self.check_force(now_s, force_n, &reading.wrench);
@@ -368,7 +413,9 @@ impl Controller {
         self.command()
     }
 
-    fn tick_interval(&mut self, now_s: f64) -> f64 {
+    /// The interval since the last tick: capped for integrating setpoints, and as measured
+    /// for filters (a capped interval would inflate the force rate after a gap).
+    fn tick_interval(&mut self, now_s: f64) -> (f64, f64) {
         let period_s = self.config.period_s;
         let dt_s = match self.last_step_s {
             Some(last) if now_s > last => now_s - last,
@@ -396,7 +443,7 @@ impl Controller {
             self.late_in_row = 0;
         }
         // Integrate at most a few periods at once so a long gap cannot fling the setpoint.
-        dt_s.min(4.0 * period_s)
+        (dt_s.min(4.0 * period_s), dt_s)
     }
 
     fn watch_link(&mut self, now_s: f64) {
@@ -405,6 +452,7 @@ impl Controller {
             .last_link_pulse_s
             .is_none_or(|pulse| now_s - pulse > timeout_s);
         if silent && self.phase.is_active() && !self.link_lost {
+            self.watchdog_tripped = true;
             self.on_link_lost();
         }
     }
@@ -412,9 +460,6 @@ impl Controller {
     /// Checks the sample and returns the tared, filtered axial force, or `None` if the
     /// sensor cannot be used this tick (after reacting to it).
     fn sense_force(&mut self, now_s: f64, dt_s: f64, raw: &WrenchReading) -> Option<f64> {
-        if !self.sensor_ok {
-            return None;
-        }
         // The cap is checked on every finite raw sample, before any filtering: a spike
         // above the cap backs off too. Better one needless lift than one late one.
         if raw.is_finite() {
@@ -431,6 +476,10 @@ impl Controller {
                 self.back_off(now_s, FaultCode::ForceLimit, detail);
             }
         }
+        // After a sensor fault only the cap above is still trusted, never the regulation.
+        if !self.sensor_ok {
+            return None;
+        }
         let sample = match self.sensor.check(raw) {
             SampleVerdict::Good(sample) | SampleVerdict::Spike(sample) => sample,
             SampleVerdict::Faulty(fault) => {
@@ -446,6 +495,7 @@ impl Controller {
         };
         if let Phase::Taring { .. } = self.phase {
             self.tare_sum += sample.force_n;
+            self.tare_torque_sum += sample.torque_n_m;
             self.tare_samples += 1;
         }
         self.torque_y_n_m = sample.torque_n_m.y - self.bias.torque_n_m.y;
@@ -456,7 +506,7 @@ impl Controller {
     }
 
     fn check_arm(&mut self, reading: &RobotReading) {
-        if !self.phase.is_active() {
+        if !self.phase.is_active() && !matches!(self.phase, Phase::Retracting { .. }) {
             return;
         }
         let arm = &reading.arm;
@@ -495,6 +545,21 @@ impl Controller {
         if speed > bound.max(0.01) {
             let detail = format!("probe moved at {speed:.3} m/s, above {bound:.3} m/s");
             self.breach(FaultCode::SpeedLimit, detail, self.reaction_for_motion());
+            return;
+        }
+        // The arm must follow its command: if it does not (its own protective stop, a
+        // refused command, an obstacle holding it) the command must not run away from it.
+        if let Some(shaper) = &self.shaper {
+            let lag_m = (shaper.pose().translation.vector - tip.coords).norm();
+            let limit_m = self.config.limits.max_tracking_error_m;
+            if lag_m > limit_m {
+                let detail = format!(
+                    "the arm is {:.0} mm behind its command (at most {:.0} mm)",
+                    lag_m * 1e3,
+                    limit_m * 1e3
+                );
+                self.breach(FaultCode::SpeedLimit, detail, self.reaction_for_motion());
+            }
         }
     }
 
@@ -607,9 +672,8 @@ impl Controller {
                     if self.depth_m > 0.0 {
                         velocity = -probe_axis(&entry) * speed;
                     }
-                    if force_n.is_none_or(|f| f < self.config.touch_n) {
-                        self.in_contact = false;
-                    }
+                    // Contact stiffness stays until the probe is back at the entry pose: the
+                    // rest pose leads a pressed arm, and a stiffer spring would press harder.
                     let (dp, _) = pose_error(measured, &entry);
                     if self.depth_m <= 0.0 && dp <= self.config.limits.reach_tolerance_m {
                         self.in_contact = false;
@@ -666,10 +730,14 @@ impl Controller {
             self.scan_tilt_rad = (self.scan_tilt_rad + rate_rad * dt_s)
                 .clamp(-cfg.scan_max_tilt_rad, cfg.scan_max_tilt_rad);
         }
-        let mut pose = origin;
-        pose.translation.vector += goal_rotation * Vector3::new(offset[0], offset[1], 0.0);
-        pose.rotation = origin.rotation
+        let mut moved = origin;
+        moved.translation.vector += goal_rotation * Vector3::new(offset[0], offset[1], 0.0);
+        // Tilt about the probe tip (at the current depth), not about the entry pose above
+        // it, so levelling the face does not slide the tip across the skin.
+        let mut tip = along_axis(&moved, self.depth_m);
+        tip.rotation = origin.rotation
             * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::y_axis(), self.scan_tilt_rad);
+        let pose = along_axis(&tip, -self.depth_m);
         let lateral = if in_band {
             goal_rotation * Vector3::new(rate[0], rate[1], 0.0)
         } else {
@@ -689,7 +757,14 @@ impl Controller {
             self.phase,
             Phase::Moving { .. } | Phase::Holding | Phase::Idle
         ) && !self.in_contact;
-        let clamped = clamp_to_box(desired, &limits);
+        // Targets of moves are clamped to the box; a hold stays where it is (clamping it
+        // would move an arm parked outside the box without any approval).
+        let moving = self.phase.is_active() || matches!(self.phase, Phase::Retracting { .. });
+        let clamped = if moving {
+            clamp_to_box(desired, &limits)
+        } else {
+            *desired
+        };
         let Some(shaper) = self.shaper.as_mut() else {
             return;
         };
@@ -774,7 +849,11 @@ impl Controller {
             this.events
                 .push_back(ControllerEvent::PlanRefused { plan_id, detail });
         };
-        if self.link_lost {
+        let timeout_s = self.config.limits.watchdog_timeout_s;
+        let fresh = self
+            .last_link_pulse_s
+            .is_some_and(|pulse| now_s - pulse <= timeout_s);
+        if self.link_lost || !fresh {
             return refuse(self, "the control link is lost".into());
         }
         if !self.sensor_ok {
@@ -801,6 +880,7 @@ impl Controller {
             Err(refusal) => return refuse(self, refusal.to_string()),
         };
         self.entry = Some(checked.entry);
+        self.max_depth_m = Some(checked.entry_height_m + self.config.limits.max_depth_past_goal_m);
         self.depth_m = 0.0;
         self.force_loop = None;
         self.settled_since_s = None;
@@ -810,12 +890,12 @@ impl Controller {
         });
         // The commanded pose starts from the measured one: the plan begins where the probe is.
         self.shaper = Some(Shaper::at(reading.arm.robot_base_from_probe_tip));
-        self.last_link_pulse_s = Some(self.last_link_pulse_s.unwrap_or(now_s).max(now_s));
         self.set_phase(Phase::Moving { started_s: now_s });
     }
 
     fn begin_tare(&mut self, now_s: f64) {
         self.tare_sum = Vector3::zeros();
+        self.tare_torque_sum = Vector3::zeros();
         self.tare_samples = 0;
         self.set_phase(Phase::Taring { started_s: now_s });
     }
@@ -824,7 +904,7 @@ impl Controller {
         let n = f64::from(self.tare_samples.max(1));
         let bias = WrenchReading {
             force_n: self.tare_sum / n,
-            torque_n_m: Vector3::zeros(),
+            torque_n_m: self.tare_torque_sum / n,
         };
         match self.sensor.check_bias(&bias) {
             Ok(()) => {
@@ -873,10 +953,9 @@ impl Controller {
     /// In approach or contact, the probe may not press past the goal by more than the
     /// limit: no tissue there means the view of the patient was wrong.
     fn check_depth(&mut self) {
-        let Some(running) = &self.running else {
+        let Some(max_depth_m) = self.max_depth_m else {
             return;
         };
-        let max_depth_m = running.checked.entry_height_m + self.config.limits.max_depth_past_goal_m;
         if self.depth_m > max_depth_m {
             self.depth_m = max_depth_m;
             let detail = format!(
@@ -936,6 +1015,10 @@ impl Controller {
                 shaper.jump_to(here);
             }
             self.hold = Some(here);
+            // Regulation ends here: a later retraction lifts from where the probe is and
+            // nothing presses back down to an old commanded depth.
+            self.force_loop = None;
+            self.depth_m = self.measured_depth(&here);
         }
         self.end_plan();
         self.events.push_back(ControllerEvent::Fault {
@@ -1020,8 +1103,20 @@ impl Controller {
                             .try_normalize(1e-9)
                             .unwrap_or_else(|| -probe_axis(&here))
                     };
+                    let lift = -probe_axis(&here);
                     let mut back = here;
                     back.translation.vector += away * self.config.back_off_m;
+                    // Never back off towards the patient or out of the box.
+                    let clearance = |pose: &Isometry3<f64>| {
+                        self.surface.as_ref().map_or(f64::INFINITY, |s| {
+                            s.clearance_m(&Point3::from(pose.translation.vector))
+                        })
+                    };
+                    if !pressing && clearance(&back) < clearance(&here) {
+                        back = here;
+                        back.translation.vector += lift * self.config.back_off_m;
+                    }
+                    let back = clamp_to_box(&back, &self.config.limits);
                     if let Some(shaper) = self.shaper.as_mut() {
                         shaper.jump_to(back);
                     }
@@ -1087,4 +1182,14 @@ pub fn in_corridor(entry: &Isometry3<f64>, point: &Point3<f64>, radius_m: f64) -
     let along_m = axis.dot(&offset);
     let across_m = (offset - axis * along_m).norm();
     across_m <= radius_m && along_m >= -radius_m
+}
+
+/// Whether every number of an arm sample is finite (a driver may report garbage).
+pub(crate) fn arm_sample_finite(arm: &super::driver::ArmSample) -> bool {
+    let pose = &arm.robot_base_from_probe_tip;
+    pose.translation.vector.iter().all(|v| v.is_finite())
+        && pose.rotation.coords.iter().all(|v| v.is_finite())
+        && arm.tip_velocity_m_per_s.iter().all(|v| v.is_finite())
+        && arm.joint_positions_rad.iter().all(|v| v.is_finite())
+        && arm.joint_velocities_rad_per_s.iter().all(|v| v.is_finite())
 }

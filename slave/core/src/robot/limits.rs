@@ -35,6 +35,9 @@ pub struct RobotLimits {
     pub retract_speed_m_per_s: f64,
     /// A measured speed this many times the mode's commanded limit is a fault.
     pub measured_speed_factor: f64,
+    /// Largest distance between the commanded and the measured probe tip, metres: an arm
+    /// that does not follow (its own protective stop, an obstacle) stops the command.
+    pub max_tracking_error_m: f64,
     /// Lower corner of the workspace box, robot base frame, metres.
     pub workspace_min_m: [f64; 3],
     /// Upper corner of the workspace box, robot base frame, metres.
@@ -107,6 +110,7 @@ impl Default for RobotLimits {
             approach_speed_m_per_s: 0.01,
             retract_speed_m_per_s: 0.02,
             measured_speed_factor: 2.0,
+            max_tracking_error_m: 0.03,
             workspace_min_m: envelope.workspace_min_m,
             workspace_max_m: envelope.workspace_max_m,
             min_clearance_m: 0.01,

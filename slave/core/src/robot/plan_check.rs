@@ -19,6 +19,9 @@ const CHECK_STEP_M: f64 = 0.005;
 /// radians (each solve is seeded with the previous one, so it follows one arm posture).
 const IK_STEP_M: f64 = 0.02;
 const IK_STEP_RAD: f64 = 0.1;
+/// Most waypoints (and scan points) the loop will check and run: bounds the check's cost
+/// inside the 1 kHz loop (a few milliseconds at this size).
+pub const MAX_PLAN_POINTS: usize = 2000;
 /// The plan must start this close to where the probe is, metres / radians.
 const START_TOLERANCE_M: f64 = 0.01;
 const START_TOLERANCE_RAD: f64 = 0.1;
@@ -130,6 +133,32 @@ pub enum PlanRefusal {
         /// Highest entry height, mm.
         max_mm: f64,
     },
+    /// More points than the loop checks.
+    #[error("plan has {points} points, at most {max}")]
+    TooLong {
+        /// How many.
+        points: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// The setpoint is above the force the loop lets the probe press to (the soft limit).
+    #[error("contact force {requested_n:.1} N is above the {max_n:.1} N the loop presses to")]
+    Setpoint {
+        /// Requested.
+        requested_n: f64,
+        /// The soft limit.
+        max_n: f64,
+    },
+    /// A segment turns faster than the free-motion limit allows.
+    #[error("segment {segment} turns at {rate_rad_per_s:.2} rad/s, above {limit_rad_per_s} rad/s")]
+    AngularSpeed {
+        /// Index of the segment's first waypoint.
+        segment: usize,
+        /// Its angular speed.
+        rate_rad_per_s: f64,
+        /// The limit.
+        limit_rad_per_s: f64,
+    },
     /// A segment accelerates harder than the free-motion limit allows.
     #[error("waypoint {index} needs {accel_m_per_s2:.2} m/s^2, above {limit_m_per_s2} m/s^2")]
     Acceleration {
@@ -200,6 +229,25 @@ pub fn check_plan(
         max_duration_s: limits.max_plan_duration_s,
     };
     envelope.check(plan)?;
+    if plan.waypoints.len() > MAX_PLAN_POINTS || plan.scan.len() > MAX_PLAN_POINTS {
+        return Err(PlanRefusal::TooLong {
+            points: plan.waypoints.len().max(plan.scan.len()),
+            max: MAX_PLAN_POINTS,
+        });
+    }
+    let soft_cap_n = limits.force_cap_n * limits.force_soft_share;
+    if plan.contact_force_n > soft_cap_n {
+        return Err(PlanRefusal::Setpoint {
+            requested_n: plan.contact_force_n,
+            max_n: soft_cap_n,
+        });
+    }
+    if !super::controller::arm_sample_finite(now) {
+        return Err(PlanRefusal::Start {
+            distance_mm: f64::NAN,
+            angle_rad: f64::NAN,
+        });
+    }
     let waypoints: Vec<(f64, Isometry3<f64>)> = plan
         .waypoints
         .iter()
@@ -228,6 +276,17 @@ pub fn check_plan(
     }
     let entry_height_m = check_entry(&entry, &goal, limits)?;
     check_acceleration(&waypoints, limits)?;
+    for (segment, pair) in waypoints.windows(2).enumerate() {
+        let [(ta, a), (tb, b)] = pair else { continue };
+        let rate_rad_per_s = a.rotation.angle_to(&b.rotation) / (tb - ta);
+        if rate_rad_per_s > limits.free_angular_speed_rad_per_s * 1.01 {
+            return Err(PlanRefusal::AngularSpeed {
+                segment,
+                rate_rad_per_s,
+                limit_rad_per_s: limits.free_angular_speed_rad_per_s,
+            });
+        }
+    }
     let surface = surface.ok_or(PlanRefusal::NoSurface)?;
     check_goal(&goal, surface)?;
     let checked = CheckedPlan {
@@ -388,6 +447,11 @@ fn check_scan(
             "force band {:.2} N must be positive and below the {:.2} N setpoint",
             plan.force_band_n, plan.force_n
         )));
+    }
+    if plan.scan.first().is_some_and(|&(_, p)| p != [0.0, 0.0]) {
+        return Err(refuse(
+            "the scan must start at the landing point (offset 0, 0)".into(),
+        ));
     }
     let mut seed = *seed;
     for (i, pair) in plan.scan.windows(2).enumerate() {
