@@ -1029,8 +1029,16 @@ impl Controller {
     }
 
     fn stop_and_hold(&mut self) {
-        // Hold where the commanded pose is now; the shaper brakes within the limits.
-        self.hold = self.shaper.as_ref().map(|s| *s.pose());
+        // Hold where the commanded pose can stop: braking at the mode's acceleration limit
+        // from its current velocity, straight ahead on the path it was following (and
+        // whose clearance was checked), without coming back.
+        let accel = self.bounds().accel_m_per_s2.max(1e-6);
+        self.hold = self.shaper.as_ref().map(|s| {
+            let v = s.velocity_m_per_s();
+            let mut stop = *s.pose();
+            stop.translation.vector += v * (v.norm() / (2.0 * accel));
+            stop
+        });
         self.end_plan();
         self.set_phase(Phase::Holding);
     }
