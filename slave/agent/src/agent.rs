@@ -124,13 +124,21 @@ impl Agent {
         let limits = options.controller.limits.clone();
         let mut controller = Controller::new(options.controller, controller_arm);
         controller.set_surface(Arc::clone(&view));
-        let (from_robot_tx, from_robot) = mpsc::channel(OUTBOX);
-        let robot_loop =
-            RobotLoop::spawn(Box::new(robot), controller, from_robot_tx, telemetry, epoch)?;
+        let (events_tx, from_robot) = mpsc::channel(OUTBOX);
+        let (snapshots_tx, snapshots) = mpsc::channel(1);
+        let robot_loop = RobotLoop::spawn(
+            Box::new(robot),
+            controller,
+            events_tx,
+            snapshots_tx,
+            telemetry,
+            epoch,
+        )?;
         let loop_stats = robot_loop.stats();
         let robot = RobotSide {
             robot_loop,
             from_robot,
+            snapshots,
             arm: controller_arm,
             limits,
             view,
@@ -160,6 +168,7 @@ impl Agent {
 struct RobotSide {
     robot_loop: RobotLoop,
     from_robot: mpsc::Receiver<FromRobot>,
+    snapshots: mpsc::Receiver<FromRobot>,
     arm: teleecho_slave_core::robot::kinematics::Arm,
     limits: teleecho_slave_core::robot::RobotLimits,
     view: Arc<teleecho_slave_core::robot::surface::SurfaceView>,
@@ -261,6 +270,7 @@ async fn run_core(
                     None => break,
                 }
             }
+            Some(snapshot) = robot.snapshots.recv() => robot.on_report(&mut core, snapshot),
             report = robot.from_robot.recv() => match report {
                 Some(report) => robot.on_report(&mut core, report),
                 None => {

@@ -93,12 +93,16 @@ pub struct RobotLoop {
 }
 
 impl RobotLoop {
-    /// Starts the loop thread `robot-loop`. `epoch` is the link clock's epoch, so the
-    /// loop's times and the control link's agree.
+    /// Starts the loop thread `robot-loop`. Events (rare, and each one matters) go out on
+    /// `events`; snapshots (latest value only) on `snapshots`, where a queue still holding
+    /// an unread one means this one is dropped, so a starved core task can never make the
+    /// loop lose an event behind a pile of stale snapshots. `epoch` is the link clock's
+    /// epoch, so the loop's times and the control link's agree.
     pub fn spawn(
         driver: Box<dyn RobotDriver + Send>,
         controller: Controller,
-        outbox: mpsc::Sender<FromRobot>,
+        events: mpsc::Sender<FromRobot>,
+        snapshots: mpsc::Sender<FromRobot>,
         telemetry: Option<Telemetry>,
         epoch: Instant,
     ) -> std::io::Result<RobotLoop> {
@@ -114,7 +118,8 @@ impl RobotLoop {
                     driver,
                     controller,
                     requests,
-                    outbox,
+                    events,
+                    snapshots,
                     telemetry,
                     stats: thread_stats,
                     epoch,
@@ -188,7 +193,8 @@ struct LoopState {
     driver: Box<dyn RobotDriver + Send>,
     controller: Controller,
     requests: Receiver<ToRobot>,
-    outbox: mpsc::Sender<FromRobot>,
+    events: mpsc::Sender<FromRobot>,
+    snapshots: mpsc::Sender<FromRobot>,
     telemetry: Option<Telemetry>,
     stats: Arc<LoopStats>,
     epoch: Instant,
@@ -227,10 +233,13 @@ impl LoopState {
                 }
             }
             while let Some(event) = self.controller.poll_event() {
-                self.report(FromRobot::Event(event));
+                if self.events.try_send(FromRobot::Event(event)).is_err() {
+                    self.stats.count_dropped_report();
+                }
             }
             if tick % SNAPSHOT_EVERY == 0 {
-                self.report(FromRobot::Snapshot {
+                // Latest value: if the last one is still unread, this one is not needed.
+                let _ = self.snapshots.try_send(FromRobot::Snapshot {
                     status: self.controller.status(),
                     arm: reading.arm.clone(),
                     wrench: reading.wrench,
@@ -259,12 +268,6 @@ impl LoopState {
                 Ok(ToRobot::Shutdown) | Err(TryRecvError::Disconnected) => return false,
                 Err(TryRecvError::Empty) => return true,
             }
-        }
-    }
-
-    fn report(&self, report: FromRobot) {
-        if self.outbox.try_send(report).is_err() {
-            self.stats.count_dropped_report();
         }
     }
 
