@@ -127,7 +127,7 @@ impl Agent {
         let (events_tx, from_robot) = mpsc::channel(OUTBOX);
         let (snapshots_tx, snapshots) = mpsc::channel(1);
         let robot_loop = RobotLoop::spawn(
-            Box::new(robot),
+            Box::new(crate::sim_driver::RealTimeSim::new(robot)),
             controller,
             events_tx,
             snapshots_tx,

@@ -11,6 +11,7 @@ mod connection;
 pub mod data_plane;
 pub mod loop_stats;
 pub mod robot_loop;
+mod sim_driver;
 
 pub use agent::{Agent, AgentHandle, AgentOptions};
 /// The simulated ambulance (bodies, arm, tissue, the simple landing planner), for loopback

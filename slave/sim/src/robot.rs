@@ -238,6 +238,30 @@ impl SimRobot {
         self.config.bed_from_robot_base
     }
 
+    /// Takes `command` and integrates `elapsed_s` of physics with it, in whole control
+    /// periods (at least one, at most 50). A shell driving the simulator in real time
+    /// passes the wall-clock time since the previous command, so a late tick moves the
+    /// arm as far as a real arm would have moved meanwhile.
+    pub fn command_for(
+        &mut self,
+        command: &CartesianCommand,
+        elapsed_s: f64,
+    ) -> Result<(), DriverError> {
+        self.command = Some(command.clone());
+        let periods = if elapsed_s.is_finite() {
+            (elapsed_s / self.config.period_s).round().clamp(1.0, 50.0) as u32
+        } else {
+            1
+        };
+        for _ in 0..periods {
+            self.advance();
+        }
+        match &self.refused {
+            Some(reason) => Err(DriverError::Refused(reason.clone())),
+            None => Ok(()),
+        }
+    }
+
     /// Integrates one control period with the last command (also what happens when the
     /// controller misses a tick: the arm keeps its last rest pose).
     pub fn advance(&mut self) {
@@ -394,12 +418,9 @@ impl RobotDriver for SimRobot {
         Ok(RobotReading { arm, wrench })
     }
 
+    /// One control period of physics per command: virtual time, for tests. The agent
+    /// wraps the simulator to integrate wall-clock time instead (`command_for`).
     fn command(&mut self, command: &CartesianCommand) -> Result<(), DriverError> {
-        self.command = Some(command.clone());
-        self.advance();
-        match &self.refused {
-            Some(reason) => Err(DriverError::Refused(reason.clone())),
-            None => Ok(()),
-        }
+        self.command_for(command, self.config.period_s)
     }
 }
