@@ -11,6 +11,7 @@
 //!   same shape in every mode (drain the inbox, read, step, command, report, publish), and
 //!   what a mode adds to the step is what `bench controller` measures.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::sync::Arc;
@@ -22,6 +23,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use teleecho_link::{CertificateAuthority, IdentityRequest, LinkSettings, clock};
+use teleecho_protocol::ros2::{self, Header, Time, Wrench, WrenchStamped};
 use teleecho_protocol::{PlanHash, RobotMode, Role};
 use teleecho_slave_core::robot::kinematics::Arm;
 use teleecho_slave_core::robot::{Controller, ControllerConfig, ControllerEvent, RobotDriver};
@@ -35,7 +37,7 @@ use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 
 use crate::cli::BenchTarget;
-use crate::data_plane::{DataPlaneKeys, DataPlaneOptions};
+use crate::data_plane::{DataPlane, DataPlaneKeys, DataPlaneOptions, FeedStats, TelemetrySample};
 use crate::loop_stats::LoopSummary;
 use crate::{Agent, AgentOptions};
 
@@ -53,21 +55,30 @@ pub const MISSED_RUN_LIMIT: u64 = 3;
 /// Point-cloud frames per second of the load (the cameras' rate).
 const LOAD_FPS: f64 = 30.0;
 /// Depth image of the stand-in camera, pixels.
-const DEPTH_WIDTH: usize = 320;
+const DEPTH_WIDTH: usize = 256;
 /// See [`DEPTH_WIDTH`].
-const DEPTH_HEIGHT: usize = 240;
+const DEPTH_HEIGHT: usize = 192;
 /// Focal length of the stand-in camera, pixels (about 56 by 44 degrees).
-const FOCAL_PX: f64 = 300.0;
+const FOCAL_PX: f64 = 240.0;
 /// The camera's height above the bed top, looking straight down, metres.
 const CAMERA_HEIGHT_M: f64 = 1.0;
 /// Voxel size of the downsampling, metres.
-const VOXEL_M: f64 = 0.004;
+const VOXEL_M: f64 = 0.005;
+/// Low bits of a voxel sort key that hold the point's index.
+const INDEX_BITS: u32 = 18;
+/// See [`INDEX_BITS`].
+const INDEX_MASK: u64 = (1 << INDEX_BITS) - 1;
+const _: () = assert!(DEPTH_WIDTH * DEPTH_HEIGHT <= 1 << INDEX_BITS);
+/// The breathing displacement is sampled every this many pixels (each way).
+const BREATHING_STEP_PX: usize = 8;
 /// Quantum of the compressed points, metres.
 const QUANTUM_M: f64 = 0.001;
 /// How long the bench waits for zenoh to connect and match, at most.
 const READY_TIMEOUT: Duration = Duration::from_secs(15);
 /// Settling time after everything is connected, before the measured window opens.
 const WARM_UP: Duration = Duration::from_secs(2);
+/// Samples handed to a telemetry feed to time `try_publish`.
+const FEED_SAMPLES: usize = 3000;
 /// `/proc/<pid>/task/<tid>/stat` counts CPU time in these per second (Linux's USER_HZ).
 const PROC_TICKS_PER_S: f64 = 100.0;
 
@@ -454,10 +465,14 @@ async fn measure(
         load_received_bytes: received.load_bytes.load(Ordering::Relaxed),
     };
     let cpu_start = thread_cpu();
+    let machine_start = machine_cpu();
     let start = snapshot();
     tokio::time::sleep(Duration::from_secs(seconds)).await;
     let end = snapshot();
+    let machine_end = machine_cpu();
     let cpu_end = thread_cpu();
+    // With the load (if any) still running: what the loop's telemetry hand-off costs.
+    let feed = time_try_publish(FEED_SAMPLES).await?;
 
     let _ = stop_tx.send(true);
     let mut times = LoadTimes::default();
@@ -484,6 +499,34 @@ async fn measure(
         counters.failed.load(Ordering::Relaxed),
         cpu_usage(&cpu_start, &cpu_end, (end.at - start.at).as_secs_f64()),
     )?;
+    let mut feed_ns = feed.0;
+    feed_ns.sort_unstable();
+    let us = |q: f64| quantile(&feed_ns, q) as f64 / 1e3;
+    writeln!(
+        out,
+        "  TelemetryFeed::try_publish from a plain thread, one wrench a millisecond ({} samples, \
+         {} dropped): p50 {:.2} µs, p99 {:.2} µs, p99.9 {:.2} µs, max {:.1} µs",
+        feed_ns.len(),
+        feed.1.dropped,
+        us(0.5),
+        us(0.99),
+        us(0.999),
+        us(1.0)
+    )?;
+    if let (Some(a), Some(b)) = (machine_start, machine_end) {
+        let total = (b.total - a.total).max(1) as f64;
+        writeln!(
+            out,
+            "  machine in the window: all CPUs {:.0}% busy, {:.0}% stolen by the hypervisor; \
+             load average {}",
+            (b.busy - a.busy) as f64 / total * 100.0,
+            (b.steal - a.steal) as f64 / total * 100.0,
+            std::fs::read_to_string("/proc/loadavg")
+                .ok()
+                .and_then(|l| l.split_whitespace().next().map(str::to_owned))
+                .unwrap_or_else(|| "?".into()),
+        )?;
+    }
     Ok(())
 }
 
@@ -514,9 +557,11 @@ fn report(
     )?;
     writeln!(
         out,
-        "  loop statistics since the agent started ({} ticks, {:.1} s; percentiles cover it all):",
+        "  loop statistics since the agent started ({} ticks + {} missed periods = {:.1} s; \
+         the percentiles cover it all):",
         s.ticks,
-        s.ticks as f64 * s.period_s
+        s.missed,
+        (s.ticks + s.missed) as f64 * s.period_s
     )?;
     writeln!(
         out,
@@ -624,6 +669,51 @@ fn report(
     Ok(())
 }
 
+/// Times [`TelemetryFeed::try_publish`] as the robot loop calls it: from a plain named
+/// thread (not a tokio worker), one wrench sample a millisecond, into the publisher task of
+/// a data plane of its own (so the agent's counters stay untouched). Each call finds the
+/// task parked and wakes it, as in the loop.
+///
+/// [`TelemetryFeed::try_publish`]: crate::data_plane::TelemetryFeed::try_publish
+async fn time_try_publish(samples: usize) -> anyhow::Result<(Vec<u64>, FeedStats)> {
+    let mut options = DataPlaneOptions::new(BENCH_FLEET, "bench-feed");
+    options
+        .listen
+        .push(format!("tcp/127.0.0.1:{}", free_port()?));
+    let plane = DataPlane::open(options).await?;
+    let (feed, task) = plane.spawn_publisher(512);
+    let (done_tx, done_rx) = tokio::sync::oneshot::channel();
+    std::thread::Builder::new()
+        .name("bench-feed".into())
+        .spawn(move || {
+            let mut times = Vec::with_capacity(samples);
+            for i in 0..samples {
+                let sample = TelemetrySample::Wrench(WrenchStamped {
+                    header: Header {
+                        stamp: Time::from_micros(i as u64 * 1000),
+                        frame_id: Cow::Borrowed(crate::robot_loop::WRENCH_FRAME_ID),
+                    },
+                    wrench: Wrench {
+                        force: ros2::Vector3 {
+                            x: 0.1,
+                            y: -0.2,
+                            z: 5.0,
+                        },
+                        torque: ros2::Vector3::default(),
+                    },
+                });
+                let t0 = clock::now();
+                feed.try_publish(sample);
+                times.push(nanos(clock::now() - t0));
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            let _ = done_tx.send((times, feed.stats()));
+        })?;
+    let result = done_rx.await.context("the try_publish thread failed")?;
+    task.close().await?;
+    Ok(result)
+}
+
 /// Polls `ready` every 10 ms until it holds, or fails after [`READY_TIMEOUT`].
 async fn wait_until(what: &str, mut ready: impl FnMut() -> bool) -> anyhow::Result<()> {
     let deadline = clock::now() + READY_TIMEOUT;
@@ -684,10 +774,11 @@ pub struct CloudFrame {
 }
 
 /// A stand-in for the ambulance's point-cloud pipeline, which is not built yet: a depth
-/// camera 1 m above the bed looking straight down (320 x 240 pixels, 300 px focal length)
+/// camera 1 m above the bed looking straight down (256 x 192 pixels, 240 px focal length)
 /// sees the breathing patient with depth noise (1 mm at 1 m, growing with the square of the
-/// depth); each frame is ray-cast against the skin, deprojected into the bed frame,
-/// downsampled to 4 mm voxels (centroids), quantised to 1 mm and compressed by sorting and
+/// depth); each frame is ray-cast against the skin at rest plus the breathing
+/// displacement (sampled every 8 pixels), deprojected into the bed frame,
+/// downsampled to 5 mm voxels (centroids), quantised to 1 mm and compressed by sorting and
 /// delta + varint coding ([`encode_points`]). Its purpose is CPU of the right order on a
 /// tokio worker and bytes of the right order on zenoh, not fidelity.
 pub struct CloudSynth {
@@ -697,8 +788,9 @@ pub struct CloudSynth {
     rays: Vec<Vector3<f64>>,
     rng: StdRng,
     points: Vec<Point3<f64>>,
-    keyed: Vec<(u64, u32)>,
+    keyed: Vec<u64>,
     quantised: Vec<[i32; 3]>,
+    breathing_dz: Vec<f64>,
 }
 
 impl CloudSynth {
@@ -729,42 +821,83 @@ impl CloudSynth {
             points: Vec::with_capacity(DEPTH_WIDTH * DEPTH_HEIGHT),
             keyed: Vec::with_capacity(DEPTH_WIDTH * DEPTH_HEIGHT),
             quantised: Vec::new(),
+            breathing_dz: Vec::new(),
         }
+    }
+
+    /// Where `ray` meets the skin at rest, roughly: the height under the ray 0.15 m above
+    /// the bed, and the ray at that height (one fixed-point step of a ray cast).
+    fn ray_cast(&self, ray: &Vector3<f64>) -> Point3<f64> {
+        let p = self.bed_from_camera * Point3::from(ray * (CAMERA_HEIGHT_M - 0.15));
+        let h = self.patient.heights().height_m(p.x, p.y);
+        let depth_m = CAMERA_HEIGHT_M - if h.is_finite() { h.max(0.0) } else { 0.0 };
+        self.bed_from_camera * Point3::from(ray * depth_m)
     }
 
     /// The frame the camera sees at `t_s` (breathing phase), downsampled and encoded.
     pub fn frame(&mut self, t_s: f64) -> CloudFrame {
         self.points.clear();
-        for ray in &self.rays {
-            // Two fixed-point steps of the ray cast: depth from the skin under the ray.
-            let mut depth_m = CAMERA_HEIGHT_M - 0.15;
-            for _ in 0..2 {
-                let p = self.bed_from_camera * Point3::from(ray * depth_m);
-                let h = self.patient.height_m(p.x, p.y, t_s);
-                depth_m = CAMERA_HEIGHT_M - if h.is_finite() { h.max(0.0) } else { 0.0 };
+        // Breathing moves the skin by millimetres over centimetres: sample it on a coarse
+        // grid of pixels (the breathing model is far costlier than the height lookup).
+        self.breathing_dz.clear();
+        for v in (0..DEPTH_HEIGHT).step_by(BREATHING_STEP_PX) {
+            for u in (0..DEPTH_WIDTH).step_by(BREATHING_STEP_PX) {
+                let dz = match self.rays.get(v * DEPTH_WIDTH + u) {
+                    Some(ray) => {
+                        let p = self.ray_cast(ray);
+                        // The displacement alone, at one spot: ground truth minus rest.
+                        let breathing = self.patient.height_m(p.x, p.y, t_s)
+                            - self.patient.heights().height_m(p.x, p.y);
+                        if breathing.is_finite() {
+                            breathing
+                        } else {
+                            0.0
+                        }
+                    }
+                    None => 0.0,
+                };
+                self.breathing_dz.push(dz);
             }
+        }
+        let coarse_width = DEPTH_WIDTH.div_ceil(BREATHING_STEP_PX);
+        for (pixel, ray) in self.rays.iter().enumerate() {
+            let (u, v) = (pixel % DEPTH_WIDTH, pixel / DEPTH_WIDTH);
+            let dz = self
+                .breathing_dz
+                .get((v / BREATHING_STEP_PX) * coarse_width + u / BREATHING_STEP_PX)
+                .copied()
+                .unwrap_or(0.0);
+            let mut depth_m = CAMERA_HEIGHT_M - self.ray_cast(ray).z - dz;
             depth_m += gaussian(&mut self.rng) * 0.001 * depth_m * depth_m;
+            // Deprojection: the pixel's ray at the measured depth, into the bed frame.
             self.points
                 .push(self.bed_from_camera * Point3::from(ray * depth_m));
         }
-        // Voxel downsample: sort by voxel, one centroid per voxel.
+        // Voxel downsample: sort by voxel, one centroid per voxel. Key and point index
+        // share one u64 (y, x, z cells of 16, 16, 14 bits above an 18-bit index) so the
+        // sort moves plain integers.
         self.keyed.clear();
         for (i, p) in self.points.iter().enumerate() {
-            let cell =
-                |c: f64| ((c / VOXEL_M).floor() as i64 + (1 << 20)).clamp(0, (1 << 21) - 1) as u64;
-            let key = (cell(p.y) << 42) | (cell(p.x) << 21) | cell(p.z);
-            self.keyed.push((key, i as u32));
+            // Offset so truncation is floor for any point within 160 m (40 m in z).
+            let cell = |c: f64, bits: u32| {
+                let offset = f64::from(1u32 << (bits - 1));
+                ((c / VOXEL_M + offset).max(0.0) as u64).min((1 << bits) - 1)
+            };
+            let key = (cell(p.y, 16) << 30) | (cell(p.x, 16) << 14) | cell(p.z, 14);
+            self.keyed
+                .push((key << INDEX_BITS) | (i as u64 & INDEX_MASK));
         }
-        self.keyed.sort_unstable_by_key(|&(key, _)| key);
+        self.keyed.sort_unstable();
         self.quantised.clear();
         let mut rest = self.keyed.as_slice();
-        while let Some(&(key, _)) = rest.first() {
-            let n = rest.iter().take_while(|&&(k, _)| k == key).count();
+        while let Some(&first) = rest.first() {
+            let key = first >> INDEX_BITS;
+            let n = rest.iter().take_while(|&&k| k >> INDEX_BITS == key).count();
             let (voxel, tail) = rest.split_at(n);
-            let sum = voxel.iter().fold(Vector3::zeros(), |acc, &(_, i)| {
+            let sum = voxel.iter().fold(Vector3::zeros(), |acc, &k| {
                 acc + self
                     .points
-                    .get(i as usize)
+                    .get((k & INDEX_MASK) as usize)
                     .map_or(Vector3::zeros(), |p| p.coords)
             });
             let centroid = sum / n as f64;
@@ -779,11 +912,14 @@ impl CloudSynth {
     }
 }
 
-/// Standard normal sample (Box-Muller; one of the pair is thrown away).
+/// A roughly standard normal sample, cheaply: the sum of four uniforms (Irwin-Hall),
+/// centred and scaled to unit variance.
 fn gaussian(rng: &mut StdRng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    let bits: u64 = rng.random();
+    let sum: f64 = (0..4)
+        .map(|i| f64::from((bits >> (16 * i)) as u16) / 65_535.0)
+        .sum();
+    (sum - 2.0) * 3.0_f64.sqrt()
 }
 
 /// Encodes integer points (already sorted so neighbours are close): a little-endian `u32`
@@ -893,6 +1029,36 @@ fn thread_cpu() -> BTreeMap<String, (String, u64)> {
     threads
 }
 
+/// The whole machine's CPU time so far, in `/proc` ticks, from the first line of
+/// `/proc/stat`: everything, what was not idle, and what the hypervisor stole.
+#[derive(Debug, Clone, Copy)]
+struct MachineCpu {
+    total: u64,
+    busy: u64,
+    steal: u64,
+}
+
+fn machine_cpu() -> Option<MachineCpu> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let line = stat.lines().next()?;
+    // cpu user nice system idle iowait irq softirq steal (guest time is inside user).
+    let fields: Vec<u64> = line
+        .split_whitespace()
+        .skip(1)
+        .take(8)
+        .map(|f| f.parse().ok())
+        .collect::<Option<_>>()?;
+    let [user, nice, system, idle, iowait, irq, softirq, steal] = fields.as_slice() else {
+        return None;
+    };
+    let total = user + nice + system + idle + iowait + irq + softirq + steal;
+    Some(MachineCpu {
+        total,
+        busy: total - idle - iowait - steal,
+        steal: *steal,
+    })
+}
+
 /// CPU used between two [`thread_cpu`] snapshots `window_s` apart, grouped by thread
 /// name: `(name, threads, share of one core)`, busiest first. A thread that ended in
 /// between is missing.
@@ -950,5 +1116,22 @@ mod tests {
             decode_points(&encode_points(&[])).unwrap(),
             Vec::<[i32; 3]>::new()
         );
+    }
+
+    #[test]
+    fn load_frames_are_clouds_of_the_intended_size() {
+        let patient = World::build(&WorldOptions::default()).unwrap().patient;
+        let mut synth = CloudSynth::new(patient, 1);
+        let frame = synth.frame(0.5);
+        assert!((20_000..50_000).contains(&frame.points), "{}", frame.points);
+        let len = frame.bytes.len();
+        assert!((60_000..200_000).contains(&len), "{len}");
+        let points = decode_points(&frame.bytes).unwrap();
+        assert_eq!(points.len(), frame.points);
+        // Millimetres in the bed frame: under the camera, on or above the bed.
+        for p in &points {
+            assert!(p[0].abs() < 700 && p[1].abs() < 600, "{p:?}");
+            assert!((-10..500).contains(&p[2]), "{p:?}");
+        }
     }
 }

@@ -111,6 +111,9 @@ fn zenoh_error(operation: &'static str) -> impl FnOnce(zenoh::Error) -> DataPlan
     move |source| DataPlaneError::Zenoh { operation, source }
 }
 
+/// How often the publisher task drains the robot loop's telemetry queue.
+pub const DRAIN_PERIOD: std::time::Duration = std::time::Duration::from_millis(2);
+
 /// How to open the data plane.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DataPlaneOptions {
@@ -380,30 +383,41 @@ impl DataPlane {
         mut shutdown: oneshot::Receiver<()>,
         counters: Arc<FeedCounters>,
     ) -> Result<(), DataPlaneError> {
-        loop {
-            let sample = tokio::select! {
+        // Drained on a timer with `try_recv`, never parked in `recv`: the robot loop's
+        // `try_send` then finds no waker to wake, so publishing costs the 1 kHz thread an
+        // atomic push instead of a futex call per sample. Telemetry waits at most one
+        // drain period longer.
+        let mut drain = tokio::time::interval(DRAIN_PERIOD);
+        drain.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        'run: loop {
+            tokio::select! {
                 biased;
-                _ = &mut shutdown => break,
-                sample = rx.recv() => match sample {
-                    Some(sample) => sample,
-                    None => break,
-                },
-            };
-            match self.publish(&sample).await {
-                Ok(()) => {
-                    counters.published.fetch_add(1, Ordering::Relaxed);
-                }
-                Err(DataPlaneError::Encode(error)) => {
-                    let n = counters.rejected.fetch_add(1, Ordering::Relaxed) + 1;
-                    // Logs the 1st, 2nd, 4th, 8th... so a stuck sensor cannot flood the log.
-                    if n.is_power_of_two() {
-                        warn!(%error, rejected = n, "telemetry sample not published");
+                _ = &mut shutdown => break 'run,
+                _ = drain.tick() => {}
+            }
+            loop {
+                let sample = match rx.try_recv() {
+                    Ok(sample) => sample,
+                    Err(mpsc::error::TryRecvError::Empty) => break,
+                    Err(mpsc::error::TryRecvError::Disconnected) => break 'run,
+                };
+                match self.publish(&sample).await {
+                    Ok(()) => {
+                        counters.published.fetch_add(1, Ordering::Relaxed);
                     }
-                }
-                Err(error) => {
-                    let n = counters.failed.fetch_add(1, Ordering::Relaxed) + 1;
-                    if n.is_power_of_two() {
-                        warn!(%error, failed = n, "zenoh put failed");
+                    Err(DataPlaneError::Encode(error)) => {
+                        let n = counters.rejected.fetch_add(1, Ordering::Relaxed) + 1;
+                        // Logs the 1st, 2nd, 4th, 8th... so a stuck sensor cannot flood
+                        // the log.
+                        if n.is_power_of_two() {
+                            warn!(%error, rejected = n, "telemetry sample not published");
+                        }
+                    }
+                    Err(error) => {
+                        let n = counters.failed.fetch_add(1, Ordering::Relaxed) + 1;
+                        if n.is_power_of_two() {
+                            warn!(%error, failed = n, "zenoh put failed");
+                        }
                     }
                 }
             }
