@@ -55,6 +55,23 @@ impl Rig {
     pub fn new(skin: Arc<dyn Skin>, view: SurfaceView, config: ControllerConfig) -> Rig {
         let mut robot = SimRobot::new(SimRobotConfig::default());
         robot.set_skin(skin);
+        Rig::with_robot(robot, view, config)
+    }
+
+    /// A rig for a simulated ambulance: its arm (with the patient as skin) and its view,
+    /// the controller at its defaults.
+    pub fn from_world(world: teleecho_slave_sim::World) -> Rig {
+        Rig::with_robot(world.robot, world.view, ControllerConfig::default())
+    }
+
+    /// The default simulated ambulance: the average adult breathing, the arm at home.
+    pub fn default_world() -> Rig {
+        let options = teleecho_slave_sim::WorldOptions::default();
+        Rig::from_world(teleecho_slave_sim::World::build(&options).expect("default world"))
+    }
+
+    /// A rig driving `robot` with a controller that sees `view`.
+    pub fn with_robot(robot: SimRobot, view: SurfaceView, config: ControllerConfig) -> Rig {
         let view = Arc::new(view);
         let mut controller = Controller::new(config, controller_arm(&robot));
         controller.set_surface(Arc::clone(&view));

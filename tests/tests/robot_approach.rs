@@ -101,12 +101,7 @@ fn land(seed: u64) -> Landing {
         .expect("MakeHuman bodies have landmarks");
     let half_width = (lm.chest_left_m - lm.chest_right_m).norm() / 2.0;
     let left = (lm.chest_left_m - lm.chest_right_m).normalize();
-    let mut rig = Rig::new(
-        world.patient.clone(),
-        world.view,
-        ControllerConfig::default(),
-    );
-    rig.robot = world.robot;
+    let mut rig = Rig::from_world(world);
     // A target the arm cannot reach is refused with a reason (tested on its own); here
     // the next candidate is drawn, and the refusals are counted.
     let mut refused = 0;

@@ -26,14 +26,7 @@ fn cap_n() -> f64 {
 
 /// The default world's rig, the arm at home.
 fn rig() -> Rig {
-    let world = World::build(&WorldOptions::default()).expect("world");
-    let mut rig = Rig::new(
-        world.patient.clone(),
-        world.view,
-        ControllerConfig::default(),
-    );
-    rig.robot = world.robot;
-    rig
+    Rig::default_world()
 }
 
 /// A plan to just above the xiphoid of the default patient.

@@ -10,7 +10,7 @@
 
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use teleecho_protocol::{Plan, RobotMode, ScanPoint};
-use teleecho_slave_core::robot::{ControllerConfig, ControllerEvent};
+use teleecho_slave_core::robot::ControllerEvent;
 use teleecho_slave_sim::demo_plan::{landing_pose, path_to};
 use teleecho_slave_sim::{World, WorldOptions};
 use teleecho_tests::robot::Rig;
@@ -19,14 +19,7 @@ const FORCE_N: f64 = 5.0;
 const BAND_N: f64 = 1.0;
 
 fn rig() -> Rig {
-    let world = World::build(&WorldOptions::default()).expect("world");
-    let mut rig = Rig::new(
-        world.patient.clone(),
-        world.view,
-        ControllerConfig::default(),
-    );
-    rig.robot = world.robot;
-    rig
+    Rig::default_world()
 }
 
 /// A landing above the xiphoid with the face tilted `tilt_deg` about the probe's y axis

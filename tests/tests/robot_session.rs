@@ -25,14 +25,7 @@ use teleecho_tests::robot::{LinkedRig, Rig};
 const LIMIT_S: f64 = 5.0;
 
 fn rig() -> Rig {
-    let world = World::build(&WorldOptions::default()).expect("world");
-    let mut rig = Rig::new(
-        world.patient.clone(),
-        world.view,
-        ControllerConfig::default(),
-    );
-    rig.robot = world.robot;
-    rig
+    Rig::default_world()
 }
 
 fn landing_plan(linked: &LinkedRig, id: u64) -> Plan {
