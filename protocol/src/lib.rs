@@ -9,6 +9,7 @@
 pub mod close;
 pub mod error;
 pub mod frame;
+pub mod keys;
 pub mod link;
 pub mod messages;
 pub mod ros2;
