@@ -13,6 +13,7 @@ mod core;
 mod envelope;
 mod exec;
 mod gate;
+pub mod perception;
 pub mod robot;
 mod supervisor;
 
