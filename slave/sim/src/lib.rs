@@ -5,6 +5,7 @@
 mod arm;
 mod body;
 mod breathing;
+pub mod camera;
 pub mod demo_plan;
 pub mod faults;
 pub mod patient;
@@ -19,6 +20,7 @@ pub use body::{
     synthesize_with_race,
 };
 pub use breathing::{Breathing, BreathingError};
+pub use camera::{KinectModel, Marker, Scene, SimCamera, default_markers, default_rig};
 pub use faults::SimFault;
 pub use patient::{PatientError, SimPatient};
 pub use robot::{Obstacle, SimRobot, SimRobotConfig};
