@@ -18,9 +18,11 @@ use tokio::sync::{broadcast, mpsc, watch};
 use tokio::task::JoinHandle;
 use tracing::{info, warn};
 
+use crate::cloud_stream::{CloudStream, ZenohCloudSink};
 use crate::connection::{self, CoreInput, WriterCommand};
 use crate::data_plane::{DataPlane, DataPlaneOptions, PublisherTask};
 use crate::robot_loop::{FromRobot, OUTBOX, RobotLoop, Telemetry, ToRobot};
+use crate::sim_cameras::sim_perception;
 
 /// Messages queued per connection before it counts as too slow and is closed.
 pub(crate) const WRITER_QUEUE_LEN: usize = 256;
@@ -51,6 +53,9 @@ pub struct AgentOptions {
     pub world: WorldOptions,
     /// The zenoh data plane, if telemetry should go out on it.
     pub data_plane: Option<DataPlaneOptions>,
+    /// The simulated cameras' point-cloud stream, published on the data plane (ignored
+    /// without one).
+    pub cloud: Option<crate::sim_cameras::CloudOptions>,
 }
 
 /// A running agent.
@@ -105,16 +110,42 @@ impl Agent {
         let handshake_timeout = options.core.handshake_timeout;
         let epoch = clock::now();
         let core = SlaveCore::new(options.core, epoch);
-        let (telemetry, publisher) = match options.data_plane {
+        let World {
+            robot,
+            view,
+            patient,
+        } = World::build(&options.world)?;
+        let (telemetry, publisher, cloud_sink) = match options.data_plane {
             Some(data_plane) => {
                 let plane = DataPlane::open(data_plane).await?;
                 info!(keys = ?plane.keys(), "zenoh data plane open");
+                let cloud_sink = match &options.cloud {
+                    Some(_) => Some(ZenohCloudSink::declare(
+                        plane.session(),
+                        plane.keys().cloud.clone(),
+                    )?),
+                    None => None,
+                };
                 let (feed, task) = plane.spawn_publisher(TELEMETRY_QUEUE);
-                (Some(Telemetry { feed }), Some(task))
+                (Some(Telemetry { feed }), Some(task), cloud_sink)
             }
-            None => (None, None),
+            None => (None, None, None),
         };
-        let World { robot, view, .. } = World::build(&options.world)?;
+        let (cloud_stream, camera_world) = match (cloud_sink, &options.cloud) {
+            (Some(sink), Some(cloud)) => {
+                let (perception, camera_world) = sim_perception(
+                    patient,
+                    *robot.arm(),
+                    robot.bed_from_robot_base(),
+                    robot.arm_sample().joint_positions_rad,
+                    cloud,
+                    epoch,
+                )?;
+                let stream = CloudStream::spawn(perception, Box::new(sink))?;
+                (Some(stream), Some(camera_world))
+            }
+            _ => (None, None),
+        };
         let view = Arc::new(view);
         let arm = *robot.arm();
         let controller_arm = teleecho_slave_core::robot::kinematics::Arm {
@@ -127,7 +158,7 @@ impl Agent {
         let (events_tx, from_robot) = mpsc::channel(OUTBOX);
         let (snapshots_tx, snapshots) = mpsc::channel(1);
         let robot_loop = RobotLoop::spawn(
-            Box::new(crate::sim_driver::RealTimeSim::new(robot)),
+            Box::new(crate::sim_driver::RealTimeSim::new(robot, camera_world)),
             controller,
             events_tx,
             snapshots_tx,
@@ -143,6 +174,7 @@ impl Agent {
             limits,
             view,
             latest: None,
+            cloud_stream,
         };
         tokio::spawn(accept_loop(endpoint.clone(), inputs_tx, handshake_timeout));
         let task = tokio::spawn(run_core(
@@ -173,6 +205,8 @@ struct RobotSide {
     limits: teleecho_slave_core::robot::RobotLimits,
     view: Arc<teleecho_slave_core::robot::surface::SurfaceView>,
     latest: Option<FromRobot>,
+    /// The point-cloud stream, stopped with the agent.
+    cloud_stream: Option<CloudStream>,
 }
 
 impl RobotSide {
@@ -306,6 +340,9 @@ async fn run_core(
         b"agent shutting down",
     );
     robot.robot_loop.shutdown();
+    if let Some(stream) = robot.cloud_stream.take() {
+        stream.stop();
+    }
     if let Some(publisher) = publisher
         && let Err(e) = publisher.close().await
     {

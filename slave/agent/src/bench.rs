@@ -87,6 +87,30 @@ pub async fn run(target: BenchTarget, out: &mut impl Write) -> anyhow::Result<()
     match target {
         BenchTarget::Controller { seconds } => controller(seconds, out),
         BenchTarget::RobotLoop { seconds, no_load } => robot_loop(seconds, !no_load, out).await,
+        BenchTarget::Cloud {
+            seconds,
+            voxel_mm,
+            precision_mm,
+            speed,
+            colour,
+        } => {
+            let mut options = crate::sim_cameras::CloudOptions::default();
+            if let Some(mm) = voxel_mm {
+                options.voxel_m = mm * 1e-3;
+            }
+            if let Some(mm) = precision_mm {
+                options.codec.precision_m = mm * 1e-3;
+            }
+            if let Some(speed) = speed {
+                options.codec.encode_speed = speed;
+                options.codec.decode_speed = speed;
+            }
+            options.codec.colour = colour;
+            crate::bench_cloud::cloud(seconds, &options, out)
+        }
+        BenchTarget::Draco { frames } => {
+            crate::bench_cloud::draco(frames, &crate::sim_cameras::CloudOptions::default(), out)
+        }
     }
 }
 
@@ -347,6 +371,7 @@ pub async fn robot_loop(seconds: u64, load: bool, out: &mut impl Write) -> anyho
         controller: ControllerConfig::default(),
         world: WorldOptions::default(),
         data_plane: Some(data_plane),
+        cloud: None,
     })
     .await?;
     let stats = agent.loop_stats();
@@ -984,13 +1009,13 @@ pub fn decode_points(bytes: &[u8]) -> Option<Vec<[i32; 3]>> {
 // helpers
 
 /// A loopback TCP port that was free a moment ago (bind port 0, read it, release it).
-fn free_port() -> std::io::Result<u16> {
+pub(crate) fn free_port() -> std::io::Result<u16> {
     Ok(std::net::TcpListener::bind("127.0.0.1:0")?
         .local_addr()?
         .port())
 }
 
-fn zenoh_error(what: &'static str) -> impl FnOnce(zenoh::Error) -> anyhow::Error {
+pub(crate) fn zenoh_error(what: &'static str) -> impl FnOnce(zenoh::Error) -> anyhow::Error {
     move |e| anyhow::anyhow!("zenoh: {what}: {e}")
 }
 

@@ -69,6 +69,16 @@ pub struct SlaveArgs {
     /// The simulated patient does not breathe.
     #[arg(long)]
     pub no_breathing: bool,
+    /// Do not run the cameras' point-cloud stream (telemetry still goes out on zenoh).
+    #[arg(long)]
+    pub no_cloud: bool,
+    /// Voxel edge of the cloud's downsampling, millimetres [default: 10, about 1/10 of
+    /// the points].
+    #[arg(long, value_name = "MM")]
+    pub cloud_voxel_mm: Option<f64>,
+    /// Largest Draco quantisation step of the cloud, millimetres [default: 1].
+    #[arg(long, value_name = "MM")]
+    pub cloud_precision_mm: Option<f64>,
 }
 
 /// Tools.
@@ -94,6 +104,31 @@ pub enum BenchTarget {
         /// Leave out the point-cloud stand-in (telemetry only).
         #[arg(long)]
         no_load: bool,
+    },
+    /// The point-cloud stream end to end in real time: render two cameras, deproject,
+    /// merge, crop, downsample, Draco-encode, publish on zenoh, receive, decode.
+    Cloud {
+        /// How long to measure, seconds.
+        #[arg(long, default_value_t = 60.0)]
+        seconds: f64,
+        /// Voxel edge of the downsampling, millimetres.
+        #[arg(long, value_name = "MM")]
+        voxel_mm: Option<f64>,
+        /// Largest Draco quantisation step, millimetres.
+        #[arg(long, value_name = "MM")]
+        precision_mm: Option<f64>,
+        /// Draco encode speed, 0 to 10 (10: sequential coder, keeps scan order).
+        #[arg(long)]
+        speed: Option<u8>,
+        /// Send colours too.
+        #[arg(long)]
+        colour: bool,
+    },
+    /// Draco settings (quantisation bits 9-12, speeds, colour) on real frames.
+    Draco {
+        /// Frames of the default scene to measure on.
+        #[arg(long, default_value_t = 5)]
+        frames: usize,
     },
     /// The sans-IO controller's step cost per mode (and the simulator's per tick) over a
     /// landing run in virtual time.
@@ -255,6 +290,21 @@ impl SlaveArgs {
         } else {
             None
         };
+        let mut cloud = crate::sim_cameras::CloudOptions::default();
+        if let Some(mm) = self.cloud_voxel_mm {
+            anyhow::ensure!(
+                mm.is_finite() && (1.0..=100.0).contains(&mm),
+                "--cloud-voxel-mm {mm} is outside 1 to 100 mm"
+            );
+            cloud.voxel_m = mm * 1e-3;
+        }
+        if let Some(mm) = self.cloud_precision_mm {
+            anyhow::ensure!(
+                mm.is_finite() && (0.01..=50.0).contains(&mm),
+                "--cloud-precision-mm {mm} is outside 0.01 to 50 mm"
+            );
+            cloud.codec.precision_m = mm * 1e-3;
+        }
         Ok(Resolved {
             options: AgentOptions {
                 listen,
@@ -270,6 +320,7 @@ impl SlaveArgs {
                 link: LinkSettings::default(),
                 controller,
                 world,
+                cloud: (!self.no_cloud && data_plane.is_some()).then_some(cloud),
                 data_plane,
             },
             zenoh_listen,

@@ -46,14 +46,13 @@ use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Config, Session};
 
-/// First chunk of every TeleEcho key expression.
-pub const KEY_PREFIX: &str = "teleecho";
+pub use teleecho_protocol::keys::{
+    BadKeyName, CLOUD_CHUNK, DataPlaneKeys, KEY_PREFIX, PROBE_POSE_CHUNK, WRENCH_CHUNK,
+};
 
-/// Last chunk of the probe pose key: `teleecho/<fleet>/<ambulance>/probe_pose`.
-pub const PROBE_POSE_CHUNK: &str = "probe_pose";
-
-/// Last chunk of the wrench key: `teleecho/<fleet>/<ambulance>/wrench`.
-pub const WRENCH_CHUNK: &str = "wrench";
+/// Priority of the point-cloud publisher: bulk data, below telemetry, so a 20 KB cloud
+/// never queues ahead of a wrench sample.
+pub const CLOUD_PRIORITY: Priority = Priority::Data;
 
 /// Priority of both telemetry publishers (see the module docs for why).
 pub const TELEMETRY_PRIORITY: Priority = Priority::InteractiveHigh;
@@ -62,15 +61,8 @@ pub const TELEMETRY_PRIORITY: Priority = Priority::InteractiveHigh;
 #[derive(Debug, thiserror::Error)]
 pub enum DataPlaneError {
     /// The fleet or ambulance name cannot be a key-expression chunk.
-    #[error("{what} {value:?} cannot be a key-expression chunk: {reason}")]
-    BadName {
-        /// `"fleet"` or `"ambulance"`.
-        what: &'static str,
-        /// The name given.
-        value: String,
-        /// What is wrong with it.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    BadName(#[from] BadKeyName),
     /// An endpoint is not a zenoh endpoint (`tcp/host:port`, `udp/host:port`, ...).
     #[error("bad zenoh endpoint {endpoint:?}: {reason}")]
     BadEndpoint {
@@ -146,11 +138,12 @@ impl DataPlaneOptions {
 
     /// The key expressions these options give (validates the names).
     pub fn keys(&self) -> Result<DataPlaneKeys, DataPlaneError> {
-        DataPlaneKeys::new(&self.fleet, &self.ambulance)
+        Ok(DataPlaneKeys::new(&self.fleet, &self.ambulance)?)
     }
 
     /// The zenoh configuration: peer mode, exactly the listen and connect endpoints given,
-    /// multicast scouting as set (gossip scouting stays at zenoh's default, on).
+    /// multicast scouting as set (gossip scouting stays at zenoh's default, on). Connect
+    /// endpoints that are down are retried in the background.
     pub fn zenoh_config(&self) -> Result<Config, DataPlaneError> {
         if self.listen.is_empty() && self.connect.is_empty() && !self.multicast_scouting {
             return Err(DataPlaneError::NoEndpoints);
@@ -162,9 +155,19 @@ impl DataPlaneOptions {
         } else {
             "false"
         };
+        // A peer that cannot accept links (nothing to listen on) must not be told about
+        // the other peers by gossip: it would take them for its direct neighbours and
+        // expect their declarations over links that can never exist; without gossip the
+        // router it connects to brokers everything (zenoh's peers_failover_brokering).
+        let gossip = if self.listen.is_empty() {
+            "false"
+        } else {
+            "true"
+        };
         let mut config = Config::default();
         for (key, value) in [
             ("mode", "\"peer\""),
+            ("scouting/gossip/enabled", gossip),
             ("scouting/multicast/enabled", multicast),
             ("listen/endpoints", listen.as_str()),
             ("connect/endpoints", connect.as_str()),
@@ -208,65 +211,6 @@ fn push_json_string(json: &mut String, s: &str) {
         }
     }
     json.push('"');
-}
-
-/// The data plane's key expressions for one ambulance.
-///
-/// `fleet` and `ambulance` must each be one key-expression chunk: non-empty, without `/`,
-/// the wildcards `*` and `$`, the reserved `?` and `#`, and not starting with `@`
-/// (zenoh's verbatim chunks).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct DataPlaneKeys {
-    /// `teleecho/<fleet>/<ambulance>`: the liveliness token. A console lists the
-    /// ambulances online with a liveliness get (or subscriber) on
-    /// [`fleet_ambulances`](Self::fleet_ambulances), `teleecho/<fleet>/*`.
-    pub liveliness: String,
-    /// `teleecho/<fleet>/<ambulance>/probe_pose`.
-    pub probe_pose: String,
-    /// `teleecho/<fleet>/<ambulance>/wrench`.
-    pub wrench: String,
-}
-
-impl DataPlaneKeys {
-    /// The keys for `ambulance` in `fleet`, after validating both names.
-    pub fn new(fleet: &str, ambulance: &str) -> Result<DataPlaneKeys, DataPlaneError> {
-        check_chunk("fleet", fleet)?;
-        check_chunk("ambulance", ambulance)?;
-        let liveliness = format!("{KEY_PREFIX}/{fleet}/{ambulance}");
-        Ok(DataPlaneKeys {
-            probe_pose: format!("{liveliness}/{PROBE_POSE_CHUNK}"),
-            wrench: format!("{liveliness}/{WRENCH_CHUNK}"),
-            liveliness,
-        })
-    }
-
-    /// `teleecho/<fleet>/*`: matches the liveliness token of every ambulance in `fleet`
-    /// (and nothing else: `*` spans one chunk).
-    pub fn fleet_ambulances(fleet: &str) -> Result<String, DataPlaneError> {
-        check_chunk("fleet", fleet)?;
-        Ok(format!("{KEY_PREFIX}/{fleet}/*"))
-    }
-}
-
-fn check_chunk(what: &'static str, value: &str) -> Result<(), DataPlaneError> {
-    let reason = if value.is_empty() {
-        "empty"
-    } else if value.contains('/') {
-        "contains '/'"
-    } else if value.contains(['*', '$']) {
-        "contains a wildcard ('*' or '$')"
-    } else if value.contains(['?', '#']) {
-        "contains '?' or '#' (reserved by zenoh)"
-    } else if value.starts_with('@') {
-        "starts with '@' (a zenoh verbatim chunk)"
-    } else {
-        return Ok(());
-    };
-    Err(DataPlaneError::BadName {
-        what,
-        value: value.to_owned(),
-        reason,
-    })
 }
 
 /// One telemetry sample for the data plane.
@@ -590,7 +534,7 @@ mod tests {
             DataPlaneKeys::fleet_ambulances("north").unwrap(),
             "teleecho/north/*"
         );
-        for key in [keys.liveliness, keys.probe_pose, keys.wrench] {
+        for key in [keys.liveliness, keys.probe_pose, keys.wrench, keys.cloud] {
             zenoh::key_expr::KeyExpr::try_from(key).unwrap();
         }
     }
@@ -599,11 +543,10 @@ mod tests {
     fn bad_names_are_refused() {
         for bad in ["", "a/b", "*", "a*", "$*", "a?b", "#", "@x", "**"] {
             for (fleet, ambulance) in [(bad, "amb"), ("fleet", bad)] {
-                let err = DataPlaneKeys::new(fleet, ambulance).unwrap_err();
-                assert!(
-                    matches!(err, DataPlaneError::BadName { .. }),
-                    "{bad:?}: {err}"
-                );
+                let mut options = DataPlaneOptions::new(fleet, ambulance);
+                options.listen.push("tcp/127.0.0.1:7447".into());
+                let err = options.keys().unwrap_err();
+                assert!(matches!(err, DataPlaneError::BadName(_)), "{bad:?}: {err}");
             }
             assert!(DataPlaneKeys::fleet_ambulances(bad).is_err(), "{bad:?}");
         }

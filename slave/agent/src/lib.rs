@@ -6,12 +6,17 @@
 
 mod agent;
 pub mod bench;
+pub mod bench_cloud;
 pub mod cli;
+pub mod cloud_stream;
 mod connection;
 pub mod data_plane;
 pub mod loop_stats;
+pub mod perception;
 pub mod robot_loop;
+pub mod sim_cameras;
 mod sim_driver;
+pub mod threaded_camera;
 
 pub use agent::{Agent, AgentHandle, AgentOptions};
 /// The simulated ambulance (bodies, arm, tissue, the simple landing planner), for loopback

@@ -2,7 +2,10 @@
 //! the previous command, so the simulated arm keeps pace with the clock even when the loop
 //! runs late (as a real arm would, moving on its last command meanwhile).
 
+use std::sync::Arc;
 use std::time::Instant;
+
+use crate::sim_cameras::SimCameraWorld;
 
 use teleecho_link::clock;
 use teleecho_slave_core::robot::{CartesianCommand, DriverError, RobotDriver, RobotReading};
@@ -12,14 +15,17 @@ use teleecho_slave_sim::SimRobot;
 pub(crate) struct RealTimeSim {
     robot: SimRobot,
     last_command: Option<Instant>,
+    /// The simulated cameras' world, told where the arm is after every command.
+    cameras: Option<Arc<SimCameraWorld>>,
 }
 
 impl RealTimeSim {
     /// Wraps `robot`.
-    pub(crate) fn new(robot: SimRobot) -> RealTimeSim {
+    pub(crate) fn new(robot: SimRobot, cameras: Option<Arc<SimCameraWorld>>) -> RealTimeSim {
         RealTimeSim {
             robot,
             last_command: None,
+            cameras,
         }
     }
 }
@@ -35,6 +41,10 @@ impl RobotDriver for RealTimeSim {
             .last_command
             .map_or(0.0, |last| (now - last).as_secs_f64());
         self.last_command = Some(now);
-        self.robot.command_for(command, elapsed_s)
+        let result = self.robot.command_for(command, elapsed_s);
+        if let Some(cameras) = &self.cameras {
+            cameras.set_joints(&self.robot.arm_sample().joint_positions_rad);
+        }
+        result
     }
 }

@@ -1,0 +1,194 @@
+//! The point-cloud stream's shell: a named thread (`perception`) that co-registers the
+//! cameras at start-up (and again on request), then runs [`Perception::next_frame`] at the
+//! cameras' rate and puts each frame on zenoh at `teleecho/<fleet>/<ambulance>/cloud`.
+//!
+//! Latest-value all the way: the cameras deliver the newest frame, not a backlog; the
+//! thread publishes each frame at once with congestion control `Drop`, so a slow network
+//! or subscriber drops whole frames at zenoh's transmit queue instead of growing a queue
+//! here; a subscriber that keeps only the newest sample (a ring of one) gets the newest
+//! frame after any stall.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use tracing::{info, warn};
+use zenoh::Session;
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::CongestionControl;
+
+use crate::data_plane::{CLOUD_PRIORITY, DataPlaneError};
+use crate::perception::{CloudSink, EncodedFrame, Perception};
+
+/// zenoh encoding of the cloud payload: bytes, schema `draco` (a plain Draco bitstream).
+pub fn cloud_encoding() -> Encoding {
+    Encoding::APPLICATION_OCTET_STREAM.with_schema("draco")
+}
+
+/// Puts frames on zenoh: the Draco payload, the metadata JSON as the attachment.
+pub struct ZenohCloudSink {
+    publisher: Publisher<'static>,
+}
+
+impl ZenohCloudSink {
+    /// Declares the cloud publisher on `key` (congestion control `Drop`, priority
+    /// [`CLOUD_PRIORITY`]).
+    pub fn declare(session: &Session, key: String) -> Result<ZenohCloudSink, DataPlaneError> {
+        let publisher = session
+            .declare_publisher(key)
+            .encoding(cloud_encoding())
+            .congestion_control(CongestionControl::Drop)
+            .priority(CLOUD_PRIORITY)
+            .wait()
+            .map_err(|source| DataPlaneError::Zenoh {
+                operation: "declare cloud publisher",
+                source,
+            })?;
+        Ok(ZenohCloudSink { publisher })
+    }
+}
+
+impl CloudSink for ZenohCloudSink {
+    fn publish(&mut self, frame: &EncodedFrame) -> Result<(), String> {
+        let attachment = frame.meta.to_json_bytes().map_err(|e| e.to_string())?;
+        self.publisher
+            .put(frame.payload.clone())
+            .attachment(attachment)
+            .wait()
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// Counters the stream thread keeps, readable from anywhere.
+#[derive(Debug, Default)]
+pub struct StreamStats {
+    /// Frames put on zenoh.
+    pub published: AtomicU64,
+    /// Frames the pipeline could not produce (camera, encoding) or zenoh refused.
+    pub failed: AtomicU64,
+    /// Points in the last frame published.
+    pub last_points: AtomicU64,
+    /// Payload bytes of the last frame published.
+    pub last_bytes: AtomicU64,
+    /// Whether every camera is co-registered.
+    pub registered: AtomicBool,
+}
+
+/// The running stream.
+pub struct CloudStream {
+    stop: Arc<AtomicBool>,
+    reregister: Arc<AtomicBool>,
+    stats: Arc<StreamStats>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// Pause between start-up registration attempts while a marker is not found.
+const REGISTER_RETRY: Duration = Duration::from_millis(200);
+
+impl CloudStream {
+    /// Starts the `perception` thread.
+    pub fn spawn(
+        mut perception: Perception,
+        mut sink: Box<dyn CloudSink + Send>,
+    ) -> std::io::Result<CloudStream> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let reregister = Arc::new(AtomicBool::new(true));
+        let stats = Arc::new(StreamStats::default());
+        let (t_stop, t_reregister, t_stats) = (
+            Arc::clone(&stop),
+            Arc::clone(&reregister),
+            Arc::clone(&stats),
+        );
+        let thread = std::thread::Builder::new()
+            .name("perception".into())
+            .spawn(move || {
+                let mut failures: u64 = 0;
+                while !t_stop.load(Ordering::Relaxed) {
+                    if t_reregister.swap(false, Ordering::Relaxed) {
+                        match perception.register().map(|_| ()) {
+                            Ok(()) => {
+                                let registrations = perception.registrations();
+                                for (camera, r) in perception.cameras().iter().zip(registrations) {
+                                    if let Some(r) = r {
+                                        info!(camera = %camera.id,
+                                            residual_rms_mm = r.residual_rms_m * 1e3,
+                                            pose = ?r.robot_base_from_camera, "camera co-registered");
+                                    }
+                                }
+                                t_stats.registered.store(true, Ordering::Relaxed);
+                            }
+                            Err(error) => {
+                                warn!(%error, "co-registration failed; retrying");
+                                t_reregister.store(true, Ordering::Relaxed);
+                                std::thread::sleep(REGISTER_RETRY);
+                                continue;
+                            }
+                        }
+                    }
+                    let result = perception
+                        .next_frame()
+                        .map_err(|e| e.to_string())
+                        .and_then(|frame| sink.publish(&frame).map(|()| frame));
+                    match result {
+                        Ok(frame) => {
+                            t_stats.published.fetch_add(1, Ordering::Relaxed);
+                            t_stats
+                                .last_points
+                                .store(frame.meta.codec.point_count, Ordering::Relaxed);
+                            t_stats
+                                .last_bytes
+                                .store(frame.payload.len() as u64, Ordering::Relaxed);
+                        }
+                        Err(error) => {
+                            failures += 1;
+                            t_stats.failed.fetch_add(1, Ordering::Relaxed);
+                            if failures.is_power_of_two() {
+                                warn!(%error, failures, "cloud frame not published");
+                            }
+                            // A camera that keeps failing must not turn this into a spin.
+                            std::thread::sleep(Duration::from_millis(10));
+                        }
+                    }
+                }
+            })?;
+        Ok(CloudStream {
+            stop,
+            reregister,
+            stats,
+            thread: Some(thread),
+        })
+    }
+
+    /// Asks for a fresh co-registration before the next frame.
+    pub fn request_registration(&self) {
+        self.reregister.store(true, Ordering::Relaxed);
+    }
+
+    /// The stream's counters.
+    pub fn stats(&self) -> Arc<StreamStats> {
+        Arc::clone(&self.stats)
+    }
+
+    /// Stops the thread and waits for it (at most one frame).
+    pub fn stop(mut self) {
+        self.stop_and_join();
+    }
+
+    fn stop_and_join(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(thread) = self.thread.take()
+            && thread.join().is_err()
+        {
+            warn!("perception thread panicked");
+        }
+    }
+}
+
+impl Drop for CloudStream {
+    fn drop(&mut self) {
+        self.stop_and_join();
+    }
+}
