@@ -70,6 +70,14 @@ pub struct RunArgs {
     /// How long to wait for the ambulance to answer, seconds [default: 5].
     #[arg(long, value_name = "S")]
     pub connect_timeout_s: Option<u64>,
+    /// Loopback: where the simulated ambulance's zenoh data plane (telemetry and the point
+    /// cloud) listens; the console subscribes to its cloud there [default:
+    /// tcp/127.0.0.1:7447].
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_listen: Option<String>,
+    /// Loopback: no zenoh data plane and no point-cloud stream.
+    #[arg(long, conflicts_with = "zenoh_listen")]
+    pub no_cloud: bool,
 }
 
 /// Tools.
@@ -77,6 +85,11 @@ pub struct RunArgs {
 pub enum Tool {
     /// Create a fleet CA and ambulance, console and observer certificates.
     Certs(CertsArgs),
+    /// List the ambulances of a fleet that are online (their zenoh liveliness tokens).
+    Ambulances(ZenohArgs),
+    /// Subscribe to one ambulance's point-cloud stream, decode every frame and report
+    /// rate, latency and bandwidth.
+    Stream(StreamArgs),
     /// Measure the system on this machine.
     Bench {
         /// What to measure.
@@ -109,6 +122,44 @@ pub struct CertsArgs {
     /// Overwrite an existing CA in DIR.
     #[arg(long)]
     pub force: bool,
+}
+
+/// Where a console's zenoh session goes, and which fleet it looks at.
+#[derive(Debug, Args)]
+pub struct ZenohArgs {
+    /// zenoh endpoint to connect to: an ambulance or a router, e.g. tcp/127.0.0.1:7447.
+    #[arg(
+        long,
+        value_name = "ENDPOINT",
+        required_unless_present = "zenoh_listen"
+    )]
+    pub zenoh_connect: Vec<String>,
+    /// zenoh endpoint to listen on, for ambulances that connect to the console.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
+    /// Fleet name: the second chunk of every zenoh key [default: fleet].
+    #[arg(long, value_name = "NAME", default_value = "fleet")]
+    pub fleet: String,
+    /// How long to wait for answers, seconds.
+    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    pub timeout_s: f64,
+}
+
+/// `stream` options.
+#[derive(Debug, Args)]
+pub struct StreamArgs {
+    /// Where to connect and which fleet.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+    /// The ambulance whose cloud to receive.
+    #[arg(long, value_name = "NAME")]
+    pub ambulance: String,
+    /// Receive for this long, seconds.
+    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Print the report as one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Benchmarks.
@@ -157,8 +208,11 @@ impl MasterFile {
 
 /// Where the session goes.
 pub enum Target {
-    /// An in-process simulated ambulance.
-    Loopback,
+    /// An in-process simulated ambulance, its data plane listening on the endpoint if any.
+    Loopback {
+        /// The zenoh endpoint of its data plane.
+        zenoh_listen: Option<String>,
+    },
     /// A remote ambulance.
     Remote(ConsoleOptions),
 }
@@ -222,7 +276,13 @@ impl RunArgs {
             .unwrap_or_else(|| "operator".into());
         let connect = self.connect.or(file.connect);
         let target = if self.loopback {
-            Target::Loopback
+            Target::Loopback {
+                zenoh_listen: (!self.no_cloud).then(|| {
+                    self.zenoh_listen
+                        .clone()
+                        .unwrap_or_else(|| crate::loopback::LOOPBACK_ZENOH_LISTEN.into())
+                }),
+            }
         } else if let Some(remote) = connect {
             let certs = self.certs.or(file.certs).context(
                 "--connect needs --certs DIR with ca.crt and console.crt/.key \
@@ -252,7 +312,7 @@ impl RunArgs {
         };
         let seconds = match (&target, self.seconds) {
             (_, Some(n)) => Some(n),
-            (Target::Loopback, None) => Some(5),
+            (Target::Loopback { .. }, None) => Some(5),
             (Target::Remote(_), None) => None,
         };
         Ok(Resolved {

@@ -8,5 +8,6 @@ pub mod cli;
 pub mod console;
 pub mod headless;
 pub mod loopback;
+pub mod stream;
 
 pub use console::{Console, ConsoleError, ConsoleOptions};

@@ -7,7 +7,9 @@ use anyhow::Context;
 use teleecho_link::{CertificateAuthority, IdentityRequest, LinkSettings};
 use teleecho_master_core::MasterConfig;
 use teleecho_protocol::Role;
+use teleecho_slave::data_plane::DataPlaneOptions;
 use teleecho_slave::sim::WorldOptions;
+use teleecho_slave::sim_cameras::CloudOptions;
 use teleecho_slave::{Agent, AgentHandle, AgentOptions};
 use teleecho_slave_core::SlaveConfig;
 
@@ -15,6 +17,12 @@ use crate::console::ConsoleOptions;
 
 /// Name of the loopback ambulance (and its certificate).
 pub const LOOPBACK_AMBULANCE: &str = "loopback-ambulance";
+
+/// Fleet name of the loopback ambulance on zenoh.
+pub const LOOPBACK_FLEET: &str = "loopback";
+
+/// Where the loopback ambulance's zenoh data plane listens by default.
+pub const LOOPBACK_ZENOH_LISTEN: &str = "tcp/127.0.0.1:7447";
 
 /// A running loopback ambulance and the options to connect to it.
 pub struct Loopback {
@@ -28,12 +36,30 @@ pub struct Loopback {
     pub world: WorldOptions,
 }
 
-/// Starts a simulated ambulance on 127.0.0.1 (ephemeral port) with fresh certificates.
+/// Starts a simulated ambulance on 127.0.0.1 (ephemeral port) with fresh certificates,
+/// without a data plane.
 pub async fn start(
     slave: SlaveConfig,
     session: MasterConfig,
     link: LinkSettings,
 ) -> anyhow::Result<Loopback> {
+    start_with_stream(slave, session, link, None).await
+}
+
+/// [`start`], and if `zenoh_listen` is given, the ambulance's zenoh data plane listening
+/// there (fleet [`LOOPBACK_FLEET`]) with its cameras' point-cloud stream.
+pub async fn start_with_stream(
+    slave: SlaveConfig,
+    session: MasterConfig,
+    link: LinkSettings,
+    zenoh_listen: Option<String>,
+) -> anyhow::Result<Loopback> {
+    let data_plane = zenoh_listen.map(|endpoint| {
+        let mut options = DataPlaneOptions::new(LOOPBACK_FLEET, LOOPBACK_AMBULANCE);
+        options.listen.push(endpoint);
+        options
+    });
+    let cloud = data_plane.as_ref().map(|_| CloudOptions::default());
     let ca = CertificateAuthority::generate("loopback", 1)?;
     let ambulance = ca.issue(&IdentityRequest::valid_for_days(
         Role::Ambulance,
@@ -56,7 +82,8 @@ pub async fn start(
         link,
         controller: Default::default(),
         world: WorldOptions::default(),
-        data_plane: None,
+        data_plane,
+        cloud,
     })
     .await?;
     let console = ConsoleOptions {

@@ -9,9 +9,13 @@ use std::io::Write;
 use std::process::ExitCode;
 
 use clap::Parser;
+use std::time::Duration;
 use teleecho_link::FleetFiles;
-use teleecho_master::cli::{BenchTarget, CertsArgs, MasterArgs, Target, Tool};
-use teleecho_master::{Console, bench, headless, loopback};
+
+use teleecho_master::cli::{
+    BenchTarget, CertsArgs, MasterArgs, StreamArgs, Target, Tool, ZenohArgs,
+};
+use teleecho_master::{Console, bench, headless, loopback, stream};
 use teleecho_slave_core::SlaveConfig;
 
 #[tokio::main]
@@ -26,6 +30,8 @@ async fn main() -> ExitCode {
     let args = MasterArgs::parse();
     let result = match args.command {
         Some(Tool::Certs(certs_args)) => certs(&certs_args),
+        Some(Tool::Ambulances(zenoh)) => ambulances(&zenoh).await,
+        Some(Tool::Stream(stream_args)) => stream(&stream_args).await,
         Some(Tool::Bench {
             what: BenchTarget::Link { iterations },
         }) => bench::link(iterations, &mut std::io::stdout())
@@ -40,6 +46,97 @@ async fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+fn endpoints(args: &ZenohArgs) -> stream::StreamEndpoints {
+    stream::StreamEndpoints {
+        connect: args.zenoh_connect.clone(),
+        listen: args.zenoh_listen.clone(),
+    }
+}
+
+fn timeout(seconds: f64) -> anyhow::Result<Duration> {
+    anyhow::ensure!(
+        seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0,
+        "a duration of {seconds} s is not between 0 and one day"
+    );
+    Ok(Duration::from_secs_f64(seconds))
+}
+
+async fn ambulances(args: &ZenohArgs) -> anyhow::Result<ExitCode> {
+    let wait = timeout(args.timeout_s)?;
+    let session = stream::open_session(&endpoints(args), wait).await?;
+    // Liveliness tokens reach a new session once it has joined the network.
+    let names = stream::wait_for_ambulances(&session, &args.fleet, 1, wait).await?;
+    let _ = session.close().await;
+    for name in &names {
+        println!("{name}");
+    }
+    if names.is_empty() {
+        eprintln!(
+            "teleecho-master: no ambulance of fleet {} is online",
+            args.fleet
+        );
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+async fn stream(args: &StreamArgs) -> anyhow::Result<ExitCode> {
+    let duration = timeout(args.seconds)?;
+    let frame_timeout = timeout(args.zenoh.timeout_s)?;
+    let session = stream::open_session(&endpoints(&args.zenoh), frame_timeout).await?;
+    let mut subscriber =
+        stream::CloudSubscriber::declare(&session, &args.zenoh.fleet, &args.ambulance).await?;
+    let end = tokio::time::Instant::from_std(teleecho_link::clock::now()) + duration;
+    let mut last = None;
+    while tokio::time::Instant::from_std(teleecho_link::clock::now()) < end {
+        match subscriber.next(frame_timeout).await? {
+            Some(frame) => last = Some(frame),
+            None => {
+                eprintln!(
+                    "teleecho-master: no cloud from {} for {:.1} s",
+                    args.ambulance, args.zenoh.timeout_s
+                );
+                break;
+            }
+        }
+    }
+    let report = subscriber.report();
+    let _ = session.close().await;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "{} frames ({} missed, {} rejected): {:.1} Hz, latency p50 {:.1} ms p99 {:.1} ms, \
+             {:.2} Mbit/s, {:.0} points/frame, {:.1} bits/point, decode p50 {:.2} ms",
+            report.frames,
+            report.missed,
+            subscriber.rejected(),
+            report.rate_hz,
+            report.latency_ms_p50,
+            report.latency_ms_p99,
+            report.mbit_per_s,
+            report.points_per_frame,
+            report.bits_per_point,
+            report.decode_ms_p50
+        );
+        if let Some(frame) = last {
+            println!(
+                "last frame: sequence {}, cameras {:?}, {} points, quantisation {} bits ({:.2} mm)",
+                frame.meta.sequence,
+                frame.meta.camera_ids,
+                frame.cloud.points_m.len(),
+                frame.meta.codec.quantisation_bits,
+                frame.meta.codec.step_m * 1e3
+            );
+        }
+    }
+    Ok(if report.frames > 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 fn certs(args: &CertsArgs) -> anyhow::Result<ExitCode> {
@@ -73,18 +170,37 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     }
     let resolved = args.resolve()?;
     let mut out = std::io::stdout();
-    let (options, agent) = match resolved.target {
-        Target::Loopback => {
-            let lb =
-                loopback::start(SlaveConfig::default(), resolved.session, resolved.link).await?;
+    let (options, agent, watcher) = match resolved.target {
+        Target::Loopback { zenoh_listen } => {
+            let lb = loopback::start_with_stream(
+                SlaveConfig::default(),
+                resolved.session,
+                resolved.link,
+                zenoh_listen.clone(),
+            )
+            .await?;
             writeln!(
                 out,
                 "loopback: simulated ambulance on {}",
                 lb.agent.local_addr()
             )?;
-            (lb.console, Some((lb.agent, lb.world)))
+            let watcher = match zenoh_listen {
+                Some(endpoint) => {
+                    writeln!(out, "loopback: point clouds on zenoh at {endpoint}")?;
+                    Some(
+                        stream::watch(
+                            endpoint,
+                            loopback::LOOPBACK_FLEET,
+                            loopback::LOOPBACK_AMBULANCE,
+                        )
+                        .await?,
+                    )
+                }
+                None => None,
+            };
+            (lb.console, Some((lb.agent, lb.world)), watcher)
         }
-        Target::Remote(options) => (options, None),
+        Target::Remote(options) => (options, None, None),
     };
     let mut console = match Console::connect(options).await {
         Ok(console) => console,
@@ -109,6 +225,22 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     };
     // Close cleanly either way, so the ambulance sees a session end, not a lost link.
     console.close().await;
+    if let Some(watcher) = watcher {
+        let (report, rejected) = watcher.finish().await;
+        writeln!(
+            out,
+            "point-cloud stream: {} frames ({} missed, {rejected} rejected), {:.1} Hz, latency p50 {:.1} ms p99 {:.1} ms, \
+             {:.2} Mbit/s, {:.0} points/frame, {:.1} bits/point",
+            report.frames,
+            report.missed,
+            report.rate_hz,
+            report.latency_ms_p50,
+            report.latency_ms_p99,
+            report.mbit_per_s,
+            report.points_per_frame,
+            report.bits_per_point
+        )?;
+    }
     if let Some((agent, _)) = agent {
         agent.shutdown().await;
     }

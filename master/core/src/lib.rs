@@ -7,7 +7,9 @@
 mod config;
 mod event;
 mod session;
+pub mod stream_meter;
 
 pub use config::MasterConfig;
 pub use event::{MasterEvent, SessionError};
 pub use session::{LinkSummary, MasterSession, PendingPlan};
+pub use stream_meter::{FrameArrival, StreamMeter, StreamReport};

@@ -1,0 +1,453 @@
+//! The point-cloud stream over real zenoh sessions: an embedded router with three
+//! simulated ambulances that a console process discovers by liveliness and subscribes to,
+//! latest-value delivery to a subscriber that stalls, and hostile payloads on the key.
+//! Every wait has a deadline.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
+
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use teleecho_master::stream::{CloudSubscriber, StreamEndpoints, open_session};
+use teleecho_slave::cloud_stream::ZenohCloudSink;
+use teleecho_slave::data_plane::{DataPlane, DataPlaneOptions};
+use teleecho_slave::perception::{CloudSink, EncodedFrame};
+use teleecho_slave::sim::{World, WorldOptions};
+use teleecho_slave::sim_cameras::{CloudOptions, virtual_perception};
+use tokio::time::timeout;
+use zenoh::Wait;
+
+#[path = "../../../protocol/cloud/tests/common/python.rs"]
+mod python;
+
+const DEADLINE: Duration = Duration::from_secs(20);
+const FLEET: &str = "cloudtest";
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("bind")
+        .port()
+}
+
+/// One real frame of the default simulated ambulance, rendered in virtual time.
+fn real_frame() -> EncodedFrame {
+    let world = World::build(&WorldOptions::default()).expect("world");
+    let mut perception = virtual_perception(&world, &CloudOptions::default()).expect("cameras");
+    perception.register().expect("co-registration");
+    perception.next_frame().expect("frame")
+}
+
+/// A simulated ambulance on the data plane: its liveliness token and a thread putting
+/// `frame` on its cloud key at 30 Hz with increasing sequence numbers.
+struct Ambulance {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+    plane: Option<DataPlane>,
+}
+
+impl Ambulance {
+    async fn start(name: &str, options: DataPlaneOptions, frame: EncodedFrame) -> Ambulance {
+        let _ = name;
+        let plane = timeout(DEADLINE, DataPlane::open(options))
+            .await
+            .expect("open in time")
+            .expect("data plane");
+        let mut sink =
+            ZenohCloudSink::declare(plane.session(), plane.keys().cloud.clone()).expect("sink");
+        let stop = Arc::new(AtomicBool::new(false));
+        let published = Arc::new(AtomicU64::new(0));
+        let (t_stop, t_published) = (Arc::clone(&stop), Arc::clone(&published));
+        let thread = std::thread::Builder::new()
+            .name(format!("amb-{name}"))
+            .spawn(move || {
+                let mut frame = frame;
+                let mut tick = teleecho_link::clock::now();
+                while !t_stop.load(Ordering::Relaxed) {
+                    frame.meta.sequence = t_published.load(Ordering::Relaxed);
+                    frame.meta.capture_time_unix_ns = teleecho_link::clock::unix_now_ns();
+                    sink.publish(&frame).expect("put");
+                    t_published.fetch_add(1, Ordering::Relaxed);
+                    // A camera's pace (this is the publisher's clock, not synchronisation).
+                    tick += Duration::from_micros(33_333);
+                    std::thread::sleep(tick.saturating_duration_since(teleecho_link::clock::now()));
+                }
+            })
+            .expect("thread");
+        Ambulance {
+            stop,
+            thread: Some(thread),
+            plane: Some(plane),
+        }
+    }
+
+    async fn stop(mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            t.join().expect("publisher thread");
+        }
+        if let Some(plane) = self.plane.take() {
+            let _ = timeout(DEADLINE, plane.close()).await;
+        }
+    }
+}
+
+/// Runs `teleecho-master` with `args`, killed at the deadline.
+fn run_master(args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_teleecho-master"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("teleecho-master starts");
+    let start = teleecho_link::clock::now();
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            return child.wait_with_output().expect("output");
+        }
+        if start.elapsed() > DEADLINE {
+            let _ = child.kill();
+            let output = child.wait_with_output().expect("output");
+            panic!(
+                "teleecho-master {args:?} did not finish within {DEADLINE:?}: {}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn router_config(endpoint: &str) -> zenoh::Config {
+    let mut config = zenoh::Config::default();
+    config.insert_json5("mode", "\"router\"").unwrap();
+    config
+        .insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    config
+        .insert_json5("listen/endpoints", &format!("[\"{endpoint}\"]"))
+        .unwrap();
+    config
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_console_process_finds_three_ambulances_through_a_router_and_streams_one() {
+    let router_endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let router = timeout(DEADLINE, zenoh::open(router_config(&router_endpoint)))
+        .await
+        .expect("router in time")
+        .expect("router");
+    let frame = real_frame();
+    let mut ambulances = Vec::new();
+    for name in ["amb-1", "amb-2", "amb-3"] {
+        let mut options = DataPlaneOptions::new(FLEET, name);
+        options.connect.push(router_endpoint.clone());
+        ambulances.push(Ambulance::start(name, options, frame.clone()).await);
+    }
+
+    let listed = run_master(&[
+        "ambulances",
+        "--zenoh-connect",
+        &router_endpoint,
+        "--fleet",
+        FLEET,
+        "--timeout-s",
+        "10",
+    ]);
+    let stdout = String::from_utf8_lossy(&listed.stdout);
+    assert!(
+        listed.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&listed.stderr)
+    );
+    assert_eq!(
+        stdout.lines().collect::<Vec<_>>(),
+        ["amb-1", "amb-2", "amb-3"]
+    );
+
+    let streamed = run_master(&[
+        "stream",
+        "--zenoh-connect",
+        &router_endpoint,
+        "--fleet",
+        FLEET,
+        "--ambulance",
+        "amb-2",
+        "--seconds",
+        "2",
+        "--timeout-s",
+        "10",
+        "--json",
+    ]);
+    let stdout = String::from_utf8_lossy(&streamed.stdout);
+    assert!(
+        streamed.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&streamed.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_str(stdout.trim()).expect("json report");
+    eprintln!("console's report: {report}");
+    assert!(report["frames"].as_u64().unwrap() >= 20, "{report}");
+    assert!(report["rate_hz"].as_f64().unwrap() > 15.0, "{report}");
+    assert_eq!(
+        report["points_per_frame"].as_f64().unwrap().round() as u64,
+        frame.meta.codec.point_count
+    );
+
+    for ambulance in ambulances {
+        ambulance.stop().await;
+    }
+    let _ = timeout(DEADLINE, router.close()).await;
+}
+
+/// Resident memory of process `pid`, bytes (Linux).
+fn rss_bytes(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("proc status");
+    let kb: u64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .expect("VmRSS");
+    kb * 1024
+}
+
+struct KillOnDrop(Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_console_that_stalls_resumes_on_the_newest_frame_and_the_agent_does_not_grow() {
+    let certs = tempfile::tempdir().expect("tempdir");
+    let made = run_master(&["certs", "--out", certs.path().to_str().expect("utf-8 path")]);
+    assert!(made.status.success());
+    let zenoh_endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let control = format!("127.0.0.1:{}", free_port());
+    // The real agent process, its cloud made large (2 mm voxels, 0.1 mm quantisation:
+    // about 200 kB a frame) so that frames piling up anywhere in it would show.
+    let slave = Path::new(env!("CARGO_BIN_EXE_teleecho-master")).with_file_name("teleecho-slave");
+    let agent = KillOnDrop(
+        Command::new(slave)
+            .args(["--sim", "--listen", &control, "--certs"])
+            .arg(certs.path())
+            .args(["--zenoh-listen", &zenoh_endpoint, "--fleet", FLEET])
+            .args(["--cloud-voxel-mm", "2", "--cloud-precision-mm", "0.1"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("teleecho-slave starts"),
+    );
+    let pid = agent.0.id();
+    let session = open_session(
+        &StreamEndpoints {
+            connect: vec![zenoh_endpoint],
+            listen: Vec::new(),
+        },
+        DEADLINE,
+    )
+    .await
+    .expect("console session");
+    let mut subscriber = CloudSubscriber::declare(&session, FLEET, "ambulance-1")
+        .await
+        .expect("subscriber");
+    // Warm up: a few frames through, so the agent's buffers have their steady-state size.
+    let mut first = None;
+    for _ in 0..5 {
+        first = subscriber.next(DEADLINE).await.expect("subscriber");
+        assert!(
+            first.is_some(),
+            "no frame from the agent within {DEADLINE:?}"
+        );
+    }
+    let first = first.expect("frames");
+    let rss_before = rss_bytes(pid);
+    // The stall under test: the console does not read for 2 s.
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let rss_after = rss_bytes(pid);
+    let resumed = subscriber
+        .next(DEADLINE)
+        .await
+        .expect("subscriber")
+        .expect("a frame was kept");
+    let age_s = teleecho_link::clock::unix_now_ns()
+        .saturating_sub(resumed.meta.capture_time_unix_ns) as f64
+        * 1e-9;
+    let fresh = subscriber
+        .next(DEADLINE)
+        .await
+        .unwrap()
+        .expect("a fresh frame");
+    eprintln!(
+        "frames of {} bytes; before the stall {}, resumed on {} (captured {age_s:.3} s before), \
+         then {}; agent RSS {:.1} -> {:.1} MB",
+        first.payload_bytes,
+        first.meta.sequence,
+        resumed.meta.sequence,
+        fresh.meta.sequence,
+        rss_before as f64 / 1e6,
+        rss_after as f64 / 1e6
+    );
+    assert!(
+        first.payload_bytes > 100_000,
+        "{} bytes",
+        first.payload_bytes
+    );
+    // Frames went on during the stall, and the console was handed the newest one: the
+    // frame after it is the next the agent publishes, not a stale backlog.
+    assert!(resumed.meta.sequence >= first.meta.sequence + 3);
+    assert!(fresh.meta.sequence > resumed.meta.sequence);
+    assert!(
+        fresh.meta.sequence <= resumed.meta.sequence + 2,
+        "{} frames were queued behind the newest",
+        fresh.meta.sequence - resumed.meta.sequence - 1
+    );
+    // Every frame of the stall queued in the agent would be > 2 MB even at its slowest.
+    let frames_in_stall = resumed.meta.sequence - first.meta.sequence;
+    let queued_bytes = frames_in_stall * first.payload_bytes as u64;
+    assert!(
+        rss_after < rss_before + queued_bytes / 2,
+        "agent memory grew by {} bytes over a stall of {frames_in_stall} frames ({queued_bytes} bytes)",
+        rss_after.saturating_sub(rss_before)
+    );
+    assert_eq!(subscriber.rejected(), 0);
+    let _ = session.close().await;
+    drop(agent);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn hostile_payloads_on_the_cloud_key_are_rejected_and_the_stream_goes_on() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut options = DataPlaneOptions::new(FLEET, "amb-hostile");
+    options.listen.push(endpoint.clone());
+    let plane = DataPlane::open(options).await.expect("plane");
+    let key = plane.keys().cloud.clone();
+    let session = open_session(
+        &StreamEndpoints {
+            connect: vec![endpoint],
+            listen: Vec::new(),
+        },
+        DEADLINE,
+    )
+    .await
+    .expect("console session");
+    let mut subscriber = CloudSubscriber::declare(&session, FLEET, "amb-hostile")
+        .await
+        .expect("subscriber");
+    let frame = real_frame();
+    let good_meta = frame.meta.to_json_bytes().unwrap();
+    let publisher = plane.session().declare_publisher(key).wait().unwrap();
+    // Wait until the console's subscriber is matched, then send garbage before a good frame.
+    let matched_by = tokio::time::Instant::from_std(teleecho_link::clock::now()) + DEADLINE;
+    while !publisher.matching_status().await.unwrap().matching() {
+        assert!(
+            tokio::time::Instant::from_std(teleecho_link::clock::now()) < matched_by,
+            "never matched"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let mut truncated = frame.payload.clone();
+    truncated.truncate(truncated.len() / 2);
+    let hostile: Vec<(Vec<u8>, Option<Vec<u8>>)> = vec![
+        (
+            b"DRACO\x02\x02\x00\x00\x00garbage".to_vec(),
+            Some(good_meta.clone()),
+        ),
+        (truncated, Some(good_meta.clone())),
+        (frame.payload.clone(), None),
+        (frame.payload.clone(), Some(b"{\"version\":1}".to_vec())),
+        (frame.payload.clone(), Some(vec![0xff; 40])),
+    ];
+    for (payload, attachment) in hostile {
+        let put = publisher.put(payload);
+        match attachment {
+            Some(a) => put.attachment(a).await.unwrap(),
+            None => put.await.unwrap(),
+        }
+        // One at a time: the console's ring keeps only the newest sample.
+        let got = subscriber
+            .next_attempt(DEADLINE)
+            .await
+            .expect("subscriber")
+            .expect("the sample arrived");
+        let error = got.expect_err("a hostile sample decoded");
+        eprintln!("refused: {error:#}");
+    }
+    publisher
+        .put(frame.payload.clone())
+        .attachment(good_meta)
+        .await
+        .unwrap();
+    let good = subscriber
+        .next(DEADLINE)
+        .await
+        .unwrap()
+        .expect("the good frame");
+    assert_eq!(
+        good.cloud.points_m.len() as u64,
+        frame.meta.codec.point_count
+    );
+    let _ = session.close().await;
+    let _ = plane.close().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_eclipse_zenoh_python_client_receives_and_dracopy_decodes_a_frame() {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/zenoh_cloud.py");
+    if !python::available(
+        "the_eclipse_zenoh_python_client_receives_and_dracopy_decodes_a_frame",
+        &script,
+        "eclipse-zenoh and DracoPy",
+    ) {
+        return;
+    }
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut options = DataPlaneOptions::new(FLEET, "amb-py");
+    options.listen.push(endpoint.clone());
+    let frame = real_frame();
+    let key = options.keys().unwrap().cloud;
+    let ambulance = Ambulance::start("py", options, frame.clone()).await;
+    let out = tokio::task::spawn_blocking(move || {
+        python::run(&script, &["receive", &endpoint, &key, "20"])
+    })
+    .await
+    .unwrap()
+    .expect("the script ran");
+    python::check(&out, "Python console");
+    ambulance.stop().await;
+    let report: serde_json::Value = serde_json::from_str(out.stdout.trim()).unwrap();
+    assert_eq!(report["frame"], "robot_base");
+    assert_eq!(report["cameras"], serde_json::json!(["cam0", "cam1"]));
+    assert_eq!(
+        report["points"].as_u64().unwrap(),
+        frame.meta.codec.point_count
+    );
+    // Every frame carries the same points: DracoPy's decode matches ours within the step.
+    let ours = teleecho_cloud::decode(&frame.payload).unwrap().points_m;
+    let step = frame.meta.codec.step_m;
+    for axis in 0..3 {
+        let min = ours
+            .iter()
+            .map(|p| f64::from(p[axis]))
+            .fold(f64::INFINITY, f64::min);
+        let max = ours
+            .iter()
+            .map(|p| f64::from(p[axis]))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mean = ours.iter().map(|p| f64::from(p[axis])).sum::<f64>() / ours.len() as f64;
+        assert!((report["min"][axis].as_f64().unwrap() - min).abs() <= step);
+        assert!((report["max"][axis].as_f64().unwrap() - max).abs() <= step);
+        assert!((report["mean"][axis].as_f64().unwrap() - mean).abs() <= step);
+    }
+}
