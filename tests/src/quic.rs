@@ -45,6 +45,7 @@ impl TestFleet {
             controller: Default::default(),
             world: Default::default(),
             data_plane: None,
+            cloud: None,
         })
         .await
         .expect("agent starts");

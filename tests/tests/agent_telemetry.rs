@@ -51,6 +51,7 @@ async fn the_agent_streams_probe_pose_and_wrench_as_cdr_and_is_listed_by_livelin
             controller: Default::default(),
             world: Default::default(),
             data_plane: Some(data_plane),
+            cloud: None,
         }),
     )
     .await
