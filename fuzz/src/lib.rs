@@ -112,3 +112,33 @@ pub fn decode_cdr_check(data: &[u8]) {
         );
     }
 }
+
+/// Any bytes as a point-cloud sample: the Draco payload decoder and the metadata parser
+/// return a typed error or a value, never panic or abort. The first byte splits the rest
+/// into an attachment and a payload, so both parsers see hostile input together. A
+/// decoded cloud re-encodes (sequential coder) and decodes to as many points.
+pub fn decode_cloud_check(data: &[u8]) {
+    let split = usize::from(data.first().copied().unwrap_or(0)).min(data.len());
+    let (attachment, payload) = data.split_at(split);
+    let _ = teleecho_cloud::FrameMeta::from_json_bytes(attachment);
+    let limits = teleecho_cloud::DecodeLimits {
+        max_bytes: 1 << 20,
+        max_points: 100_000,
+    };
+    for bytes in [data, payload] {
+        if let Ok(cloud) = teleecho_cloud::decode_with_limits(bytes, &limits)
+            && !cloud.points_m.is_empty()
+            && cloud.points_m.iter().flatten().all(|v| v.is_finite())
+        {
+            let params = teleecho_cloud::DracoParams {
+                colour: false,
+                bits_override: Some(11),
+                ..teleecho_cloud::DracoParams::default()
+            };
+            let again = teleecho_cloud::encode(&cloud.points_m, None, &params)
+                .expect("a decoded cloud re-encodes");
+            let back = teleecho_cloud::decode(&again.bytes).expect("and decodes");
+            assert_eq!(back.points_m.len(), cloud.points_m.len());
+        }
+    }
+}

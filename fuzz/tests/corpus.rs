@@ -75,6 +75,11 @@ fn decode_cdr_target_survives_the_corpus() {
 }
 
 #[test]
+fn decode_cloud_target_survives_the_corpus() {
+    run_target(env!("CARGO_BIN_EXE_decode_cloud"));
+}
+
+#[test]
 fn checks_hold_on_the_corpus_in_process() {
     for file in corpus() {
         let bytes = std::fs::read(&file).expect("read");
@@ -84,5 +89,6 @@ fn checks_hold_on_the_corpus_in_process() {
         teleecho_fuzz::config_file_check(&bytes);
         teleecho_fuzz::peer_certificate_check(&bytes);
         teleecho_fuzz::decode_cdr_check(&bytes);
+        teleecho_fuzz::decode_cloud_check(&bytes);
     }
 }
