@@ -8,6 +8,7 @@
 //! | `teleecho/<fleet>/<ambulance>/probe_pose` | `geometry_msgs/msg/PoseStamped`, CDR |
 //! | `teleecho/<fleet>/<ambulance>/wrench` | `geometry_msgs/msg/WrenchStamped`, CDR |
 //! | `teleecho/<fleet>/<ambulance>/cloud` | Draco point cloud; JSON metadata attached |
+//! | `teleecho/<fleet>/<ambulance>/registration` | queryable: the cameras' co-registration (JSON); `?redo` redoes it |
 
 use thiserror::Error;
 
@@ -22,6 +23,9 @@ pub const WRENCH_CHUNK: &str = "wrench";
 
 /// Last chunk of the point-cloud key: `teleecho/<fleet>/<ambulance>/cloud`.
 pub const CLOUD_CHUNK: &str = "cloud";
+
+/// Last chunk of the co-registration queryable: `teleecho/<fleet>/<ambulance>/registration`.
+pub const REGISTRATION_CHUNK: &str = "registration";
 
 /// A fleet or ambulance name that cannot be one key-expression chunk.
 #[derive(Debug, Error, Clone, PartialEq, Eq)]
@@ -52,6 +56,9 @@ pub struct DataPlaneKeys {
     pub wrench: String,
     /// `teleecho/<fleet>/<ambulance>/cloud`: Draco point clouds, metadata in the attachment.
     pub cloud: String,
+    /// `teleecho/<fleet>/<ambulance>/registration`: a queryable answering the cameras'
+    /// co-registration report; the parameter `redo` asks for a fresh one first.
+    pub registration: String,
 }
 
 impl DataPlaneKeys {
@@ -64,6 +71,7 @@ impl DataPlaneKeys {
             probe_pose: format!("{liveliness}/{PROBE_POSE_CHUNK}"),
             wrench: format!("{liveliness}/{WRENCH_CHUNK}"),
             cloud: format!("{liveliness}/{CLOUD_CHUNK}"),
+            registration: format!("{liveliness}/{REGISTRATION_CHUNK}"),
             liveliness,
         })
     }

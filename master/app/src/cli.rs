@@ -90,6 +90,8 @@ pub enum Tool {
     /// Subscribe to one ambulance's point-cloud stream, decode every frame and report
     /// rate, latency and bandwidth.
     Stream(StreamArgs),
+    /// Show an ambulance's camera co-registration (poses, marker residuals), or redo it.
+    Registration(RegistrationArgs),
     /// Measure the system on this machine.
     Bench {
         /// What to measure.
@@ -160,6 +162,20 @@ pub struct StreamArgs {
     /// Print the report as one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `registration` options.
+#[derive(Debug, Args)]
+pub struct RegistrationArgs {
+    /// Where to connect and which fleet.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+    /// The ambulance to ask.
+    #[arg(long, value_name = "NAME")]
+    pub ambulance: String,
+    /// Co-register the cameras afresh first (the markers must be uncovered).
+    #[arg(long)]
+    pub redo: bool,
 }
 
 /// Benchmarks.

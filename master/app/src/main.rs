@@ -13,7 +13,7 @@ use std::time::Duration;
 use teleecho_link::FleetFiles;
 
 use teleecho_master::cli::{
-    BenchTarget, CertsArgs, MasterArgs, StreamArgs, Target, Tool, ZenohArgs,
+    BenchTarget, CertsArgs, MasterArgs, RegistrationArgs, StreamArgs, Target, Tool, ZenohArgs,
 };
 use teleecho_master::{Console, bench, headless, loopback, stream};
 use teleecho_slave_core::SlaveConfig;
@@ -32,6 +32,7 @@ async fn main() -> ExitCode {
         Some(Tool::Certs(certs_args)) => certs(&certs_args),
         Some(Tool::Ambulances(zenoh)) => ambulances(&zenoh).await,
         Some(Tool::Stream(stream_args)) => stream(&stream_args).await,
+        Some(Tool::Registration(registration_args)) => registration(&registration_args).await,
         Some(Tool::Bench {
             what: BenchTarget::Link { iterations },
         }) => bench::link(iterations, &mut std::io::stdout())
@@ -80,6 +81,33 @@ async fn ambulances(args: &ZenohArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+async fn registration(args: &RegistrationArgs) -> anyhow::Result<ExitCode> {
+    let wait = timeout(args.zenoh.timeout_s)?;
+    let session = stream::open_session(&endpoints(&args.zenoh), wait).await?;
+    // A redo takes the ambulance up to 5 s on top of the round trip.
+    let answer_within = if args.redo {
+        wait + Duration::from_secs(5)
+    } else {
+        wait
+    };
+    let report = stream::query_registration(
+        &session,
+        &args.zenoh.fleet,
+        &args.ambulance,
+        args.redo,
+        answer_within,
+    )
+    .await;
+    let _ = session.close().await;
+    let report = report?;
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(if report.ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 async fn stream(args: &StreamArgs) -> anyhow::Result<ExitCode> {

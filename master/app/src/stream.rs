@@ -123,6 +123,37 @@ pub async fn wait_for_ambulances(
     Ok(names)
 }
 
+/// Asks `ambulance` for its cameras' co-registration report; with `redo`, for a fresh
+/// co-registration first (the ambulance waits up to 5 s for it).
+pub async fn query_registration(
+    session: &Session,
+    fleet: &str,
+    ambulance: &str,
+    redo: bool,
+    timeout: Duration,
+) -> anyhow::Result<teleecho_cloud::RegistrationReport> {
+    let key = DataPlaneKeys::new(fleet, ambulance)?.registration;
+    let selector = if redo { format!("{key}?redo") } else { key };
+    let replies = session
+        .get(selector)
+        .timeout(timeout)
+        .await
+        .map_err(|e| anyhow!("registration query: {e}"))?;
+    let reply = replies
+        .recv_async()
+        .await
+        .map_err(|_| anyhow!("{ambulance} did not answer the registration query"))?;
+    match reply.result() {
+        Ok(sample) => Ok(teleecho_cloud::RegistrationReport::from_json_bytes(
+            &sample.payload().to_bytes(),
+        )?),
+        Err(error) => Err(anyhow!(
+            "{ambulance} refused the registration query: {}",
+            String::from_utf8_lossy(&error.payload().to_bytes())
+        )),
+    }
+}
+
 /// One decoded frame.
 #[derive(Debug, Clone)]
 pub struct ReceivedCloud {

@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use teleecho_master::stream::{CloudSubscriber, StreamEndpoints, open_session};
+use teleecho_master::stream::{CloudSubscriber, StreamEndpoints, open_session, query_registration};
 use teleecho_slave::cloud_stream::ZenohCloudSink;
 use teleecho_slave::data_plane::{DataPlane, DataPlaneOptions};
 use teleecho_slave::perception::{CloudSink, EncodedFrame};
@@ -235,15 +235,22 @@ async fn a_console_that_stalls_resumes_on_the_newest_frame_and_the_agent_does_no
     assert!(made.status.success());
     let zenoh_endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let control = format!("127.0.0.1:{}", free_port());
-    // The real agent process, its cloud made large (2 mm voxels, 0.1 mm quantisation:
-    // about 200 kB a frame) so that frames piling up anywhere in it would show.
+    // The real agent process, its cloud made large (1 mm voxels, 0.1 mm quantisation,
+    // colour: about 350 kB a frame) so that frames piling up anywhere in it would show
+    // above the allocator's noise (about 2 MB either way over 2 s, measured).
     let slave = Path::new(env!("CARGO_BIN_EXE_teleecho-master")).with_file_name("teleecho-slave");
     let agent = KillOnDrop(
         Command::new(slave)
             .args(["--sim", "--listen", &control, "--certs"])
             .arg(certs.path())
             .args(["--zenoh-listen", &zenoh_endpoint, "--fleet", FLEET])
-            .args(["--cloud-voxel-mm", "2", "--cloud-precision-mm", "0.1"])
+            .args([
+                "--cloud-voxel-mm",
+                "1",
+                "--cloud-precision-mm",
+                "0.1",
+                "--cloud-colour",
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -264,7 +271,7 @@ async fn a_console_that_stalls_resumes_on_the_newest_frame_and_the_agent_does_no
         .expect("subscriber");
     // Warm up: a few frames through, so the agent's buffers have their steady-state size.
     let mut first = None;
-    for _ in 0..5 {
+    for _ in 0..10 {
         first = subscriber.next(DEADLINE).await.expect("subscriber");
         assert!(
             first.is_some(),
@@ -313,15 +320,41 @@ async fn a_console_that_stalls_resumes_on_the_newest_frame_and_the_agent_does_no
         "{} frames were queued behind the newest",
         fresh.meta.sequence - resumed.meta.sequence - 1
     );
-    // Every frame of the stall queued in the agent would be > 2 MB even at its slowest.
+    // Had the stall's frames queued anywhere in the agent, its memory would have grown by
+    // at least their size; the allocator's own noise is under 2 MB either way (measured).
     let frames_in_stall = resumed.meta.sequence - first.meta.sequence;
     let queued_bytes = frames_in_stall * first.payload_bytes as u64;
     assert!(
-        rss_after < rss_before + queued_bytes / 2,
+        rss_after < rss_before + queued_bytes,
         "agent memory grew by {} bytes over a stall of {frames_in_stall} frames ({queued_bytes} bytes)",
         rss_after.saturating_sub(rss_before)
     );
     assert_eq!(subscriber.rejected(), 0);
+
+    // The co-registration, as the ambulance reports it and after a fresh one on request.
+    let report = query_registration(&session, FLEET, "ambulance-1", false, DEADLINE)
+        .await
+        .expect("registration report");
+    assert!(report.ok, "{report:?}");
+    assert_eq!(report.cameras.len(), 2);
+    assert!(
+        report.cameras.iter().all(|c| c.residual_max_m < 0.005),
+        "{report:?}"
+    );
+    let redone = query_registration(&session, FLEET, "ambulance-1", true, DEADLINE)
+        .await
+        .expect("redone registration report");
+    assert!(redone.ok && redone.attempt > report.attempt, "{redone:?}");
+    eprintln!(
+        "co-registration attempt {} -> {}: residuals {:?} mm",
+        report.attempt,
+        redone.attempt,
+        redone
+            .cameras
+            .iter()
+            .map(|c| (c.residual_rms_m * 1e3 * 100.0).round() / 100.0)
+            .collect::<Vec<_>>()
+    );
     let _ = session.close().await;
     drop(agent);
 }

@@ -31,6 +31,7 @@ mod error;
 mod meta;
 pub mod metrics;
 mod params;
+mod registration;
 pub mod sweep;
 
 pub use bitstream::{AttributeDescriptor, EncodingMethod, StreamInfo, parse_stream_info};
@@ -44,4 +45,5 @@ pub use params::{
     DracoParams, MAX_POINTS, MAX_QUANTISATION_BITS, MIN_QUANTISATION_BITS, SEQUENTIAL_SPEED,
     cube_extent_m, quantisation_bits_for, step_for_bits,
 };
+pub use registration::{CameraRegistration, REGISTRATION_REPORT_VERSION, RegistrationReport};
 pub use sweep::{SweepRow, sweep};

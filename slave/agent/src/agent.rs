@@ -18,7 +18,7 @@ use tokio::sync::{broadcast, mpsc, watch};
 use tokio::task::JoinHandle;
 use tracing::{info, warn};
 
-use crate::cloud_stream::{CloudStream, ZenohCloudSink};
+use crate::cloud_stream::{CloudStream, ZenohCloudSink, serve_registration};
 use crate::connection::{self, CoreInput, WriterCommand};
 use crate::data_plane::{DataPlane, DataPlaneOptions, PublisherTask};
 use crate::robot_loop::{FromRobot, OUTBOX, RobotLoop, Telemetry, ToRobot};
@@ -120,10 +120,11 @@ impl Agent {
                 let plane = DataPlane::open(data_plane).await?;
                 info!(keys = ?plane.keys(), "zenoh data plane open");
                 let cloud_sink = match &options.cloud {
-                    Some(_) => Some(ZenohCloudSink::declare(
-                        plane.session(),
-                        plane.keys().cloud.clone(),
-                    )?),
+                    Some(_) => Some((
+                        ZenohCloudSink::declare(plane.session(), plane.keys().cloud.clone())?,
+                        plane.session().clone(),
+                        plane.keys().registration.clone(),
+                    )),
                     None => None,
                 };
                 let (feed, task) = plane.spawn_publisher(TELEMETRY_QUEUE);
@@ -132,7 +133,7 @@ impl Agent {
             None => (None, None, None),
         };
         let (cloud_stream, camera_world) = match (cloud_sink, &options.cloud) {
-            (Some(sink), Some(cloud)) => {
+            (Some((sink, session, registration_key)), Some(cloud)) => {
                 let (perception, camera_world) = sim_perception(
                     patient,
                     *robot.arm(),
@@ -142,6 +143,7 @@ impl Agent {
                     epoch,
                 )?;
                 let stream = CloudStream::spawn(perception, Box::new(sink))?;
+                serve_registration(&session, registration_key, stream.registration()).await?;
                 (Some(stream), Some(camera_world))
             }
             _ => (None, None),

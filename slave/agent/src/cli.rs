@@ -79,6 +79,9 @@ pub struct SlaveArgs {
     /// Largest Draco quantisation step of the cloud, millimetres [default: 1].
     #[arg(long, value_name = "MM")]
     pub cloud_precision_mm: Option<f64>,
+    /// Send the cameras' colour with each point (about 14 more bits per point).
+    #[arg(long)]
+    pub cloud_colour: bool,
 }
 
 /// Tools.
@@ -305,6 +308,7 @@ impl SlaveArgs {
             );
             cloud.codec.precision_m = mm * 1e-3;
         }
+        cloud.codec.colour = self.cloud_colour;
         Ok(Resolved {
             options: AgentOptions {
                 listen,

@@ -7,6 +7,10 @@
 //! or subscriber drops whole frames at zenoh's transmit queue instead of growing a queue
 //! here; a subscriber that keeps only the newest sample (a ring of one) gets the newest
 //! frame after any stall.
+//!
+//! The co-registration is also served: [`serve_registration`] answers queries on
+//! `teleecho/<fleet>/<ambulance>/registration` with the latest [`RegistrationReport`], and
+//! redoes it first when the query carries `redo`.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -19,6 +23,9 @@ use zenoh::Wait;
 use zenoh::bytes::Encoding;
 use zenoh::pubsub::Publisher;
 use zenoh::qos::CongestionControl;
+
+use teleecho_cloud::{CameraRegistration, REGISTRATION_REPORT_VERSION, RegistrationReport};
+use tokio::sync::watch;
 
 use crate::data_plane::{CLOUD_PRIORITY, DataPlaneError};
 use crate::perception::{CloudSink, EncodedFrame, Perception};
@@ -82,7 +89,111 @@ pub struct CloudStream {
     stop: Arc<AtomicBool>,
     reregister: Arc<AtomicBool>,
     stats: Arc<StreamStats>,
+    reports: watch::Receiver<Option<RegistrationReport>>,
     thread: Option<JoinHandle<()>>,
+}
+
+/// What the zenoh queryable needs of the stream: ask for a co-registration, read reports.
+#[derive(Clone)]
+pub struct RegistrationHandle {
+    reregister: Arc<AtomicBool>,
+    reports: watch::Receiver<Option<RegistrationReport>>,
+}
+
+/// How long a `redo` query waits for the fresh co-registration.
+pub const REDO_TIMEOUT: Duration = Duration::from_secs(5);
+
+impl RegistrationHandle {
+    /// The latest report (`None` before the first attempt finished).
+    pub fn latest(&self) -> Option<RegistrationReport> {
+        self.reports.borrow().clone()
+    }
+
+    /// Asks for a fresh co-registration and waits (up to [`REDO_TIMEOUT`]) for its report.
+    pub async fn redo(&mut self) -> Option<RegistrationReport> {
+        let before = self
+            .reports
+            .borrow_and_update()
+            .as_ref()
+            .map_or(0, |r| r.attempt);
+        self.reregister.store(true, Ordering::Relaxed);
+        let fresh = tokio::time::timeout(
+            REDO_TIMEOUT,
+            self.reports
+                .wait_for(|r| r.as_ref().is_some_and(|r| r.attempt > before)),
+        )
+        .await
+        .ok()
+        .and_then(Result::ok)
+        .and_then(|report| report.clone());
+        fresh.or_else(|| self.latest())
+    }
+}
+
+/// The report of registration attempt `attempt`, which ended with `error` (if any).
+fn report(
+    perception: &Perception,
+    attempt: u64,
+    time_s: f64,
+    error: Option<String>,
+) -> RegistrationReport {
+    let cameras = perception
+        .cameras()
+        .iter()
+        .zip(perception.registrations())
+        .filter_map(|(camera, registration)| {
+            let r = registration.as_ref()?;
+            Some(CameraRegistration {
+                pose: crate::perception::camera_pose(&camera.id, r),
+                residual_rms_m: r.residual_rms_m,
+                residual_max_m: r.residual_max_m,
+                marker_points: r.marker_points.iter().map(|&n| n as u64).collect(),
+            })
+        })
+        .collect();
+    RegistrationReport {
+        version: REGISTRATION_REPORT_VERSION,
+        attempt,
+        time_s,
+        ok: error.is_none(),
+        error,
+        cameras,
+    }
+}
+
+/// Answers queries on `key` (`teleecho/<fleet>/<ambulance>/registration`) with the JSON
+/// [`RegistrationReport`]; a query with the parameter `redo` first asks for a fresh
+/// co-registration and answers with its report. Runs until the session closes.
+pub async fn serve_registration(
+    session: &Session,
+    key: String,
+    handle: RegistrationHandle,
+) -> Result<tokio::task::JoinHandle<()>, DataPlaneError> {
+    let queryable = session
+        .declare_queryable(key.clone())
+        .await
+        .map_err(|source| DataPlaneError::Zenoh {
+            operation: "declare registration queryable",
+            source,
+        })?;
+    Ok(tokio::spawn(async move {
+        let mut handle = handle;
+        while let Ok(query) = queryable.recv_async().await {
+            let report = if query.parameters().contains_key("redo") {
+                handle.redo().await
+            } else {
+                handle.latest()
+            };
+            let reply = match report.map(|r| r.to_json_bytes()) {
+                Some(Ok(json)) => query.reply(key.clone(), json).await,
+                Some(Err(e)) => query.reply_err(e.to_string()).await,
+                None => query.reply_err("no co-registration yet".to_owned()).await,
+            };
+            if let Err(error) = reply {
+                warn!(%error, "registration reply not sent");
+            }
+        }
+    }))
 }
 
 /// Pause between start-up registration attempts while a marker is not found.
@@ -97,6 +208,7 @@ impl CloudStream {
         let stop = Arc::new(AtomicBool::new(false));
         let reregister = Arc::new(AtomicBool::new(true));
         let stats = Arc::new(StreamStats::default());
+        let (reports_tx, reports) = watch::channel(None);
         let (t_stop, t_reregister, t_stats) = (
             Arc::clone(&stop),
             Arc::clone(&reregister),
@@ -106,9 +218,15 @@ impl CloudStream {
             .name("perception".into())
             .spawn(move || {
                 let mut failures: u64 = 0;
+                let mut attempts: u64 = 0;
                 while !t_stop.load(Ordering::Relaxed) {
                     if t_reregister.swap(false, Ordering::Relaxed) {
-                        match perception.register().map(|_| ()) {
+                        attempts += 1;
+                        let result = perception.register().map(|_| ());
+                        let time_s = perception.seconds_since_epoch();
+                        let error = result.as_ref().err().map(ToString::to_string);
+                        reports_tx.send_replace(Some(report(&perception, attempts, time_s, error)));
+                        match result {
                             Ok(()) => {
                                 let registrations = perception.registrations();
                                 for (camera, r) in perception.cameras().iter().zip(registrations) {
@@ -158,6 +276,7 @@ impl CloudStream {
             stop,
             reregister,
             stats,
+            reports,
             thread: Some(thread),
         })
     }
@@ -165,6 +284,14 @@ impl CloudStream {
     /// Asks for a fresh co-registration before the next frame.
     pub fn request_registration(&self) {
         self.reregister.store(true, Ordering::Relaxed);
+    }
+
+    /// A handle to request co-registrations and read their reports.
+    pub fn registration(&self) -> RegistrationHandle {
+        RegistrationHandle {
+            reregister: Arc::clone(&self.reregister),
+            reports: self.reports.clone(),
+        }
     }
 
     /// The stream's counters.

@@ -141,6 +141,11 @@ impl Perception {
         &self.downsampled
     }
 
+    /// Seconds since the pipeline's epoch, on the agent's monotonic clock.
+    pub fn seconds_since_epoch(&self) -> f64 {
+        seconds_since(self.epoch)
+    }
+
     /// The settings in use.
     pub fn settings(&self) -> &PerceptionSettings {
         &self.settings
@@ -278,7 +283,8 @@ impl Perception {
     }
 }
 
-fn camera_pose(camera_id: &str, registration: &Registration) -> CameraPose {
+/// A registration as the wire's [`CameraPose`].
+pub fn camera_pose(camera_id: &str, registration: &Registration) -> CameraPose {
     let iso = registration.robot_base_from_camera;
     let q = iso.rotation.into_inner();
     CameraPose {
