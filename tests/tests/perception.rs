@@ -10,11 +10,10 @@
 )]
 
 use nalgebra::{Isometry3, Vector3};
-use teleecho_slave::sim_cameras::CloudOptions;
-use teleecho_slave_core::perception::markers::hsv_from_rgb;
+use teleecho_slave::sim_cameras::{CloudOptions, sim_marker_specs};
 use teleecho_slave_core::perception::registration::DEFAULT_MAX_RESIDUAL_M;
 use teleecho_slave_core::perception::{
-    Cloud, CropBox, HsvWindow, MarkerSpec, RegistrationError, deproject_cropped, register_camera,
+    Cloud, MarkerSpec, RegistrationError, deproject_cropped, register_camera,
 };
 use teleecho_slave_sim::camera::scene::BODY_PART;
 use teleecho_slave_sim::camera::{KinectModel, Scene, SimCamera, default_markers};
@@ -29,14 +28,7 @@ struct Ambulance {
 fn ambulance() -> Ambulance {
     let world = World::build(&WorldOptions::default()).expect("default world");
     let robot_base_from_bed = world.robot.bed_from_robot_base().inverse();
-    let markers = default_markers()
-        .iter()
-        .map(|m| MarkerSpec {
-            name: m.name.clone(),
-            window: HsvWindow::around(hsv_from_rgb(m.rgb).0),
-            centre_in_robot_base: robot_base_from_bed * m.centre_in_bed,
-        })
-        .collect();
+    let markers = sim_marker_specs(&robot_base_from_bed);
     Ambulance {
         world,
         robot_base_from_bed,
@@ -139,12 +131,7 @@ fn merged_cropped_cloud_matches_the_depth_noise_model() {
     let amb = ambulance();
     let t_s = 0.7;
     let scene = amb.scene(t_s);
-    let options = CloudOptions::default();
-    let [cx, cy, cz] = options.roi_centre_in_bed_m;
-    let crop = CropBox {
-        robot_base_from_box: amb.robot_base_from_bed * Isometry3::translation(cx, cy, cz),
-        half_extent_m: options.roi_half_extent_m.into(),
-    };
+    let crop = CloudOptions::default().crop(&amb.robot_base_from_bed);
     let model = KinectModel::default();
     let mut merged = Cloud::default();
     let mut error = SurfaceError::default();

@@ -207,6 +207,38 @@ pub fn virtual_perception(
     .map(|(perception, _)| perception)
 }
 
+/// The simulated ambulance's markers as the pipeline knows them: each one's colour window
+/// (around its paint's hue) and its position in the robot base frame, as touching it with
+/// the probe tip would measure.
+pub fn sim_marker_specs(
+    robot_base_from_bed: &nalgebra::Isometry3<f64>,
+) -> Vec<teleecho_slave_core::perception::MarkerSpec> {
+    use teleecho_slave_core::perception::markers::hsv_from_rgb;
+    use teleecho_slave_core::perception::{HsvWindow, MarkerSpec};
+    teleecho_slave_sim::camera::default_markers()
+        .iter()
+        .map(|m| MarkerSpec {
+            name: m.name.clone(),
+            window: HsvWindow::around(hsv_from_rgb(m.rgb).0),
+            centre_in_robot_base: robot_base_from_bed * m.centre_in_bed,
+        })
+        .collect()
+}
+
+impl CloudOptions {
+    /// The region of interest as a crop box in the robot base frame.
+    pub fn crop(
+        &self,
+        robot_base_from_bed: &nalgebra::Isometry3<f64>,
+    ) -> teleecho_slave_core::perception::CropBox {
+        let [cx, cy, cz] = self.roi_centre_in_bed_m;
+        teleecho_slave_core::perception::CropBox {
+            robot_base_from_box: robot_base_from_bed * nalgebra::Isometry3::translation(cx, cy, cz),
+            half_extent_m: self.roi_half_extent_m.into(),
+        }
+    }
+}
+
 /// Builds the perception pipeline over the simulated rig: the cameras, the markers at their
 /// positions in the robot base frame (as measured by touching each with the probe), and the
 /// region of interest. Returns the shared world the robot loop keeps current. Fails only
@@ -219,9 +251,7 @@ pub fn sim_perception(
     options: &CloudOptions,
     epoch: Instant,
 ) -> std::io::Result<(crate::perception::Perception, Arc<SimCameraWorld>)> {
-    use teleecho_slave_core::perception::markers::hsv_from_rgb;
-    use teleecho_slave_core::perception::{CropBox, HsvWindow, MarkerSpec};
-    use teleecho_slave_sim::camera::{KinectModel, default_markers};
+    use teleecho_slave_sim::camera::KinectModel;
 
     let world = SimCameraWorld::new(
         patient,
@@ -256,19 +286,8 @@ pub fn sim_perception(
         })
         .collect::<std::io::Result<_>>()?;
     let robot_base_from_bed = bed_from_robot_base.inverse();
-    let markers = default_markers()
-        .iter()
-        .map(|m| MarkerSpec {
-            name: m.name.clone(),
-            window: HsvWindow::around(hsv_from_rgb(m.rgb).0),
-            centre_in_robot_base: robot_base_from_bed * m.centre_in_bed,
-        })
-        .collect();
-    let [cx, cy, cz] = options.roi_centre_in_bed_m;
-    let crop = CropBox {
-        robot_base_from_box: robot_base_from_bed * nalgebra::Isometry3::translation(cx, cy, cz),
-        half_extent_m: options.roi_half_extent_m.into(),
-    };
+    let markers = sim_marker_specs(&robot_base_from_bed);
+    let crop = options.crop(&robot_base_from_bed);
     let settings = crate::perception::PerceptionSettings {
         crop,
         voxel_m: options.voxel_m,
