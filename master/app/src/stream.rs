@@ -83,8 +83,13 @@ pub async fn list_ambulances(
     Ok(names)
 }
 
+/// How long a listing waits for more tokens once it has enough: the ones already online
+/// arrive together.
+const LISTING_QUIET: Duration = Duration::from_millis(500);
+
 /// Lists the ambulances of `fleet` until at least `at_least` are online or `timeout`
-/// passes, whichever comes first; returns what was seen last. A new session learns the
+/// passes, whichever comes first, plus any that arrive within [`LISTING_QUIET`] after;
+/// returns what was seen last. A new session learns the
 /// network's liveliness tokens only after it has connected, so a single query right after
 /// opening can come back empty.
 pub async fn wait_for_ambulances(
@@ -102,8 +107,15 @@ pub async fn wait_for_ambulances(
         .map_err(|e| anyhow!("liveliness subscriber: {e}"))?;
     let mut online = std::collections::BTreeSet::new();
     let deadline = tokio::time::Instant::from_std(clock::now()) + timeout;
-    while online.len() < at_least {
-        let Ok(sample) = tokio::time::timeout_at(deadline, watcher.recv_async()).await else {
+    loop {
+        // Until `at_least` are in, wait up to the deadline; then keep taking the tokens
+        // that arrive together (history comes in a burst) until a quiet spell.
+        let until = if online.len() < at_least {
+            deadline
+        } else {
+            deadline.min(tokio::time::Instant::from_std(clock::now()) + LISTING_QUIET)
+        };
+        let Ok(sample) = tokio::time::timeout_at(until, watcher.recv_async()).await else {
             break;
         };
         let sample = sample.map_err(|e| anyhow!("liveliness subscriber closed: {e}"))?;

@@ -152,6 +152,22 @@ async fn a_console_process_finds_three_ambulances_through_a_router_and_streams_o
         options.connect.push(router_endpoint.clone());
         ambulances.push(Ambulance::start(name, options, frame.clone()).await);
     }
+    // The console is to find what the router knows: wait until the router has all three
+    // tokens (declarations reach it asynchronously), by watching them arrive.
+    let watcher = router
+        .liveliness()
+        .declare_subscriber(format!("teleecho/{FLEET}/*"))
+        .history(true)
+        .await
+        .expect("router-side liveliness subscriber");
+    let mut online = std::collections::BTreeSet::new();
+    while online.len() < 3 {
+        let token = timeout(DEADLINE, watcher.recv_async())
+            .await
+            .expect("all three ambulances reach the router in time")
+            .expect("token");
+        online.insert(token.key_expr().to_string());
+    }
 
     let listed = run_master(&[
         "ambulances",

@@ -42,7 +42,14 @@ pub struct StreamReport {
     pub decode_ms_p50: f64,
 }
 
-/// Accumulates [`FrameArrival`]s.
+/// Latencies and decode times kept for the quantiles: the newest this many (about five
+/// minutes at 30 Hz), so a console metering a whole shift stays flat in memory.
+pub const QUANTILE_WINDOW: usize = 10_000;
+
+/// Accumulates [`FrameArrival`]s. Counts, rate and bandwidth cover every frame since the
+/// meter started; latency and decode quantiles the newest [`QUANTILE_WINDOW`] frames.
+/// `missed` counts sequence gaps: frames lost on the network and frames the console's own
+/// latest-value ring replaced before it read them.
 #[derive(Debug, Default, Clone)]
 pub struct StreamMeter {
     first_at_s: Option<f64>,
@@ -52,8 +59,8 @@ pub struct StreamMeter {
     missed: u64,
     bytes: u64,
     points: u64,
-    latencies_s: Vec<f64>,
-    decodes_s: Vec<f64>,
+    latencies_s: std::collections::VecDeque<f64>,
+    decodes_s: std::collections::VecDeque<f64>,
 }
 
 /// The `q` quantile (0 to 1) of `values`, nearest rank; 0 for none.
@@ -65,6 +72,10 @@ pub fn quantile(values: &[f64], q: f64) -> f64 {
     sorted.sort_by(f64::total_cmp);
     let rank = (q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64).round() as usize;
     sorted[rank.min(sorted.len() - 1)]
+}
+
+fn window_quantile(window: &std::collections::VecDeque<f64>, q: f64) -> f64 {
+    quantile(&window.iter().copied().collect::<Vec<_>>(), q)
 }
 
 impl StreamMeter {
@@ -87,8 +98,15 @@ impl StreamMeter {
         self.frames += 1;
         self.bytes += frame.payload_bytes as u64;
         self.points += frame.points as u64;
-        self.latencies_s.push(frame.latency_s);
-        self.decodes_s.push(frame.decode_s);
+        for (window, value) in [
+            (&mut self.latencies_s, frame.latency_s),
+            (&mut self.decodes_s, frame.decode_s),
+        ] {
+            if window.len() == QUANTILE_WINDOW {
+                window.pop_front();
+            }
+            window.push_back(value);
+        }
     }
 
     /// The figures so far.
@@ -106,8 +124,8 @@ impl StreamMeter {
             frames: self.frames,
             missed: self.missed,
             rate_hz: per_second(intervals),
-            latency_ms_p50: quantile(&self.latencies_s, 0.5) * 1e3,
-            latency_ms_p99: quantile(&self.latencies_s, 0.99) * 1e3,
+            latency_ms_p50: window_quantile(&self.latencies_s, 0.5) * 1e3,
+            latency_ms_p99: window_quantile(&self.latencies_s, 0.99) * 1e3,
             mbit_per_s: per_second(intervals * mean_bytes * 8.0) * 1e-6,
             points_per_frame: if self.frames > 0 {
                 self.points as f64 / self.frames as f64
@@ -119,7 +137,7 @@ impl StreamMeter {
             } else {
                 0.0
             },
-            decode_ms_p50: quantile(&self.decodes_s, 0.5) * 1e3,
+            decode_ms_p50: window_quantile(&self.decodes_s, 0.5) * 1e3,
         }
     }
 }

@@ -342,8 +342,12 @@ async fn run_core(
         b"agent shutting down",
     );
     robot.robot_loop.shutdown();
-    if let Some(stream) = robot.cloud_stream.take() {
-        stream.stop();
+    if let Some(stream) = robot.cloud_stream.take()
+        && tokio::task::spawn_blocking(move || stream.stop())
+            .await
+            .is_err()
+    {
+        warn!("the point-cloud stream did not stop cleanly");
     }
     if let Some(publisher) = publisher
         && let Err(e) = publisher.close().await

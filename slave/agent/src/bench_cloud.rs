@@ -273,6 +273,7 @@ pub fn draco(frames: usize, options: &CloudOptions, out: &mut impl Write) -> any
         perception.register()?;
         for _ in 0..frames {
             perception.next_frame()?;
+            perception.mark_published();
             into.push(perception.last_cloud().clone());
         }
     }

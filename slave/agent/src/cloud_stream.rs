@@ -238,11 +238,17 @@ impl CloudStream {
                                 }
                                 t_stats.registered.store(true, Ordering::Relaxed);
                             }
-                            Err(error) => {
+                            // A camera never registered has nothing to stream with: retry.
+                            // One that was keeps its pose and the stream goes on; the
+                            // report says what failed.
+                            Err(error) if perception.registrations().iter().any(Option::is_none) => {
                                 warn!(%error, "co-registration failed; retrying");
                                 t_reregister.store(true, Ordering::Relaxed);
                                 std::thread::sleep(REGISTER_RETRY);
                                 continue;
+                            }
+                            Err(error) => {
+                                warn!(%error, "co-registration failed; keeping the previous poses");
                             }
                         }
                     }
@@ -252,6 +258,7 @@ impl CloudStream {
                         .and_then(|frame| sink.publish(&frame).map(|()| frame));
                     match result {
                         Ok(frame) => {
+                            perception.mark_published();
                             t_stats.published.fetch_add(1, Ordering::Relaxed);
                             t_stats
                                 .last_points
@@ -299,7 +306,9 @@ impl CloudStream {
         Arc::clone(&self.stats)
     }
 
-    /// Stops the thread and waits for it (at most one frame).
+    /// Stops the thread and waits for it: at most one frame, or a camera's
+    /// [`CAPTURE_TIMEOUT`](crate::threaded_camera::CAPTURE_TIMEOUT) if one hangs. Blocks:
+    /// call it from a blocking context.
     pub fn stop(mut self) {
         self.stop_and_join();
     }

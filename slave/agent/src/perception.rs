@@ -55,6 +55,9 @@ pub enum PerceptionError {
     /// The frame metadata could not be built.
     #[error("frame metadata: {0}")]
     Meta(#[from] teleecho_cloud::MetaError),
+    /// The pipeline has no camera.
+    #[error("no camera configured")]
+    NoCameras,
     /// Frames were requested before every camera was registered.
     #[error("camera {0} is not co-registered yet")]
     NotRegistered(String),
@@ -200,8 +203,18 @@ impl Perception {
         Ok(frame)
     }
 
-    /// Captures, processes and encodes the next frame.
+    /// Counts the last frame as published: the next frame gets the next sequence number,
+    /// so `sequence` counts published frames and a gap is a frame lost on the way.
+    pub fn mark_published(&mut self) {
+        self.sequence += 1;
+    }
+
+    /// Captures, processes and encodes the next frame. Its sequence number is the count of
+    /// frames [marked published](Self::mark_published) so far.
     pub fn next_frame(&mut self) -> Result<EncodedFrame, PerceptionError> {
+        if self.cameras.is_empty() {
+            return Err(PerceptionError::NoCameras);
+        }
         let start = clock::now();
         let mut frames = Vec::with_capacity(self.cameras.len());
         for i in 0..self.cameras.len() {
@@ -266,7 +279,6 @@ impl Perception {
         };
         meta.validate()?;
         let encode_s = seconds_since(t);
-        self.sequence += 1;
         Ok(EncodedFrame {
             payload: encoded.bytes,
             meta,

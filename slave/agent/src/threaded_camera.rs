@@ -21,7 +21,13 @@ struct Slot {
     /// Frames the thread captured that were replaced before anyone took them.
     overwritten: u64,
     stop: bool,
+    /// The thread has ended (stopped, or its driver panicked).
+    finished: bool,
 }
+
+/// How long dropping a [`ThreadedCamera`] waits for its thread; a driver stuck in a read
+/// longer than this is left behind (detached) rather than hanging the agent's shutdown.
+pub const STOP_TIMEOUT: Duration = Duration::from_secs(1);
 
 /// See the module docs.
 pub struct ThreadedCamera {
@@ -41,10 +47,18 @@ impl ThreadedCamera {
             .spawn(move || {
                 let (slot, ready) = &*thread_shared;
                 loop {
-                    let result = driver.capture();
+                    // A driver that panics is a disconnected camera, not a silent one.
+                    let result =
+                        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| driver.capture()))
+                            .unwrap_or_else(|_| {
+                                Err(CameraError::Disconnected("driver panicked".into()))
+                            });
                     let failed = result.is_err();
                     let Ok(mut slot) = slot.lock() else { return };
                     if slot.stop {
+                        slot.finished = true;
+                        drop(slot);
+                        ready.notify_all();
                         return;
                     }
                     if matches!(slot.newest, Some(Ok(_))) {
@@ -94,13 +108,26 @@ impl CameraDriver for ThreadedCamera {
 }
 
 impl Drop for ThreadedCamera {
+    /// Stops the thread: waits up to [`STOP_TIMEOUT`] for its current capture to return,
+    /// then joins it, or leaves it detached if the driver is stuck.
     fn drop(&mut self) {
-        if let Ok(mut slot) = self.shared.0.lock() {
-            slot.stop = true;
-        }
-        if let Some(thread) = self.thread.take()
-            && thread.join().is_err()
-        {
+        let (slot, ready) = &*self.shared;
+        let finished = match slot.lock() {
+            Ok(mut guard) => {
+                guard.stop = true;
+                ready
+                    .wait_timeout_while(guard, STOP_TIMEOUT, |s| !s.finished)
+                    .map(|(guard, _)| guard.finished)
+                    .unwrap_or(false)
+            }
+            Err(_) => false,
+        };
+        let Some(thread) = self.thread.take() else {
+            return;
+        };
+        if !finished {
+            warn!(camera = %self.info.id, "camera driver stuck; thread left behind");
+        } else if thread.join().is_err() {
             warn!(camera = %self.info.id, "camera thread panicked");
         }
     }
@@ -172,5 +199,32 @@ mod tests {
         }
         assert_eq!(errors, 1, "the driver's error reaches the caller");
         assert!(last < 40.0);
+    }
+
+    struct Panicking;
+
+    impl CameraDriver for Panicking {
+        fn info(&self) -> CameraInfo {
+            Counting {
+                next: 0,
+                fail_from: 0,
+            }
+            .info()
+        }
+
+        fn capture(&mut self) -> Result<RgbdFrame, CameraError> {
+            std::thread::sleep(Duration::from_millis(1));
+            panic!("driver bug");
+        }
+    }
+
+    #[test]
+    fn a_panicking_driver_is_a_disconnected_camera_and_drop_returns() {
+        let mut camera = ThreadedCamera::spawn(Box::new(Panicking)).expect("thread");
+        assert!(matches!(
+            camera.capture(),
+            Err(CameraError::Disconnected(_))
+        ));
+        drop(camera);
     }
 }

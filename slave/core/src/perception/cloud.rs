@@ -77,6 +77,14 @@ pub enum CloudError {
     /// A voxel size that is not a positive finite length.
     #[error("voxel size {0} m is not a positive length")]
     BadVoxel(f64),
+    /// A cloud whose colours are not one per point.
+    #[error("{points} points but {colours} colours")]
+    ColourCount {
+        /// Points in the cloud.
+        points: usize,
+        /// Colours in the cloud.
+        colours: usize,
+    },
 }
 
 /// Deprojects `frame` into the robot base frame and appends the points inside `crop` to
@@ -148,10 +156,15 @@ pub enum VoxelOrder {
 pub struct VoxelGrid {
     index: HashMap<u64, u32, BuildHasherDefault<KeyHasher>>,
     sums: Vec<([f64; 3], u32, u64)>,
+    first_colours: Vec<[u8; 3]>,
     order: Vec<u32>,
 }
 
-/// Packs three voxel coordinates (each within +-2^20 voxels) into one key.
+/// Largest voxel coordinate, either way, that [`voxel_key`] packs: points further out
+/// (over 10 km at 1 cm voxels) are skipped by the grid.
+const MAX_VOXEL_COORD: i64 = (1 << 20) - 1;
+
+/// Packs three voxel coordinates (each within +-[`MAX_VOXEL_COORD`]) into one key.
 fn voxel_key(x: i64, y: i64, z: i64) -> u64 {
     const BIAS: i64 = 1 << 20;
     const MASK: u64 = (1 << 21) - 1;
@@ -191,7 +204,8 @@ impl VoxelGrid {
         VoxelGrid::default()
     }
 
-    /// Downsamples `input` into `out` (cleared first), emitting voxels in `order`.
+    /// Downsamples `input` into `out` (cleared first), emitting voxels in `order`. Points
+    /// that are not finite or lie beyond the grid's range are skipped.
     pub fn downsample(
         &mut self,
         input: &Cloud,
@@ -202,13 +216,23 @@ impl VoxelGrid {
         if !(voxel_m.is_finite() && voxel_m > 0.0) {
             return Err(CloudError::BadVoxel(voxel_m));
         }
+        if input.colours.len() != input.points_m.len() {
+            return Err(CloudError::ColourCount {
+                points: input.points_m.len(),
+                colours: input.colours.len(),
+            });
+        }
         self.index.clear();
         self.sums.clear();
+        self.first_colours.clear();
         out.clear();
         let inv = 1.0 / voxel_m;
-        let mut first_colours = Vec::new();
         for (p, c) in input.points_m.iter().zip(&input.colours) {
-            let [x, y, z] = p.map(|v| (f64::from(v) * inv).floor() as i64);
+            let coords = p.map(|v| (f64::from(v) * inv).floor());
+            if !coords.iter().all(|c| c.abs() <= MAX_VOXEL_COORD as f64) {
+                continue;
+            }
+            let [x, y, z] = coords.map(|c| c as i64);
             let key = voxel_key(x, y, z);
             let next = self.sums.len() as u32;
             let slot = *self.index.entry(key).or_insert(next);
@@ -217,7 +241,7 @@ impl VoxelGrid {
                 let x_run = if y & 1 == 0 { x } else { -x };
                 let sort_key = voxel_key(x_run, y, z);
                 self.sums.push(([0.0; 3], 0, sort_key));
-                first_colours.push(*c);
+                self.first_colours.push(*c);
             }
             let (sum, count, _) = &mut self.sums[slot as usize];
             for (s, v) in sum.iter_mut().zip(p) {
@@ -239,7 +263,7 @@ impl VoxelGrid {
                 (sum[1] / n) as f32,
                 (sum[2] / n) as f32,
             ]);
-            out.colours.push(first_colours[i as usize]);
+            out.colours.push(self.first_colours[i as usize]);
         }
         Ok(())
     }
@@ -369,5 +393,20 @@ mod tests {
             VoxelGrid::new().downsample(&input, 0.0, VoxelOrder::FirstSeen, &mut out),
             Err(CloudError::BadVoxel(_))
         ));
+        let mut uncoloured = input.clone();
+        uncoloured.colours.clear();
+        assert!(matches!(
+            VoxelGrid::new().downsample(&uncoloured, 0.01, VoxelOrder::FirstSeen, &mut out),
+            Err(CloudError::ColourCount { .. })
+        ));
+        // Far-out and non-finite points are skipped, not wrapped onto near voxels.
+        let mut wild = input.clone();
+        wild.points_m
+            .extend([[1e9, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [f32::INFINITY; 3]]);
+        wild.colours.extend([[9, 9, 9]; 3]);
+        VoxelGrid::new()
+            .downsample(&wild, 0.01, VoxelOrder::Serpentine, &mut out)
+            .expect("valid voxel");
+        assert_eq!(out.len(), 2);
     }
 }

@@ -73,8 +73,8 @@ pub struct MarkerObservation {
 /// Fewest points with depth a cluster needs before its centre is trusted.
 pub const MIN_MARKER_POINTS: usize = 20;
 
-/// Finds the marker selected by `window` in `frame`: the largest 4-connected cluster of
-/// matching pixels, and the area-weighted centroid of its deprojected points (each pixel
+/// Finds the marker selected by `window` in `frame`: the 4-connected cluster of matching
+/// pixels with the most depth readings, and the area-weighted centroid of its deprojected points (each pixel
 /// covers an area proportional to z², so weighting by z² removes the perspective bias
 /// towards the near edge). `None` if no cluster has [`MIN_MARKER_POINTS`] depth points.
 ///
@@ -91,7 +91,9 @@ pub fn find_marker(frame: &RgbdFrame, window: &HsvWindow) -> Option<MarkerObserv
         .map(|c| window.contains([c[0], c[1], c[2]]))
         .collect();
     let mut label = vec![u32::MAX; w * h];
-    let mut best: Option<Vec<usize>> = None;
+    // The cluster with the most depth readings: a large patch of marker colour that
+    // dropped out (grazing view) must not hide a smaller one with depth.
+    let mut best: Option<(usize, Vec<usize>)> = None;
     let mut stack = Vec::new();
     for seed in 0..w * h {
         if !mask[seed] || label[seed] != u32::MAX {
@@ -116,11 +118,12 @@ pub fn find_marker(frame: &RgbdFrame, window: &HsvWindow) -> Option<MarkerObserv
                 }
             }
         }
-        if best.as_ref().is_none_or(|b| cluster.len() > b.len()) {
-            best = Some(cluster);
+        let with_depth = cluster.iter().filter(|&&i| frame.depth_mm[i] > 0).count();
+        if best.as_ref().is_none_or(|(n, _)| with_depth > *n) {
+            best = Some((with_depth, cluster));
         }
     }
-    let cluster = best?;
+    let (_, cluster) = best?;
     let mut sum = Vector3::zeros();
     let mut weight = 0.0;
     let mut points = 0;

@@ -47,8 +47,9 @@ pub enum RegistrationError {
         /// The marker.
         marker: String,
     },
-    /// The markers are (nearly) collinear, so the rotation about their line is undefined.
-    #[error("markers are collinear: the camera pose is not determined")]
+    /// The markers are (nearly) collinear: they spread less than [`MIN_SPREAD_M`] off
+    /// their line, so the rotation about it is not determined.
+    #[error("markers are (nearly) collinear: the camera pose is not determined")]
     Degenerate,
     /// The fit's residual is above the acceptance bound: a marker was mislocated or moved.
     #[error("camera {camera}: marker residual {residual_mm:.1} mm exceeds {bound_mm:.1} mm")]
@@ -61,6 +62,9 @@ pub enum RegistrationError {
         bound_mm: f64,
     },
 }
+
+/// Least RMS spread of the markers off their best-fit line for a trustworthy rotation.
+pub const MIN_SPREAD_M: f64 = 0.02;
 
 /// Largest marker residual accepted by [`register_camera`] by default.
 pub const DEFAULT_MAX_RESIDUAL_M: f64 = 0.010;
@@ -85,10 +89,11 @@ pub fn fit_rigid(
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
         return Err(RegistrationError::Degenerate);
     };
-    // Two non-zero singular values are needed: collinear points leave one rotation free.
-    let mut sv = svd.singular_values;
-    sv.as_mut_slice().sort_by(|a, b| b.total_cmp(a));
-    if sv[1] <= 1e-9 * sv[0].max(1e-12) {
+    // The points must spread across a plane, not along a line: a line leaves the rotation
+    // about it resting on noise. The second singular value is n times the variance along
+    // the points' second principal axis (nalgebra sorts them, largest first).
+    let sv = svd.singular_values;
+    if (sv[1] / n).sqrt() < MIN_SPREAD_M {
         return Err(RegistrationError::Degenerate);
     }
     let d = (u * v_t).determinant().signum();
