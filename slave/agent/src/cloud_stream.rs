@@ -217,6 +217,7 @@ impl CloudStream {
         let thread = std::thread::Builder::new()
             .name("perception".into())
             .spawn(move || {
+                crate::priority::lower_current_thread();
                 let mut failures: u64 = 0;
                 let mut attempts: u64 = 0;
                 while !t_stop.load(Ordering::Relaxed) {

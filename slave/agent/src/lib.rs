@@ -13,6 +13,7 @@ mod connection;
 pub mod data_plane;
 pub mod loop_stats;
 pub mod perception;
+pub mod priority;
 pub mod robot_loop;
 pub mod sim_cameras;
 mod sim_driver;

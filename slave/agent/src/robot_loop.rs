@@ -114,6 +114,7 @@ impl RobotLoop {
         let thread = std::thread::Builder::new()
             .name("robot-loop".into())
             .spawn(move || {
+                crate::priority::raise_current_thread_to_realtime();
                 let mut state = LoopState {
                     driver,
                     controller,

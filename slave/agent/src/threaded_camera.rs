@@ -45,6 +45,7 @@ impl ThreadedCamera {
         let thread = std::thread::Builder::new()
             .name(format!("camera-{}", info.id))
             .spawn(move || {
+                crate::priority::lower_current_thread();
                 let (slot, ready) = &*thread_shared;
                 loop {
                     // A driver that panics is a disconnected camera, not a silent one.
