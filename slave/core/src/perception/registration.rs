@@ -3,7 +3,8 @@
 //! the probe tip), give `robot_base_from_camera` by least squares (Kabsch / Umeyama without
 //! scale).
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3};
+use teleecho_geometry::{RigidFitError, fit_rigid_weighted};
 use thiserror::Error;
 
 use super::camera::RgbdFrame;
@@ -78,32 +79,16 @@ pub fn fit_rigid(
     if from.len() < 3 || from.len() != to.len() {
         return Err(RegistrationError::TooFewMarkers(from.len().min(to.len())));
     }
-    let n = from.len() as f64;
-    let from_mean = from.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
-    let to_mean = to.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
-    let mut covariance = Matrix3::zeros();
-    for (f, t) in from.iter().zip(to) {
-        covariance += (t.coords - to_mean) * (f.coords - from_mean).transpose();
-    }
-    let svd = covariance.svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-        return Err(RegistrationError::Degenerate);
-    };
+    let fit = fit_rigid_weighted(from, to, None).map_err(|error| match error {
+        RigidFitError::TooFewPairs(n) => RegistrationError::TooFewMarkers(n),
+        RigidFitError::NonFinite | RigidFitError::Degenerate => RegistrationError::Degenerate,
+    })?;
     // The points must spread across a plane, not along a line: a line leaves the rotation
-    // about it resting on noise. The second singular value is n times the variance along
-    // the points' second principal axis (nalgebra sorts them, largest first).
-    let sv = svd.singular_values;
-    if (sv[1] / n).sqrt() < MIN_SPREAD_M {
+    // about it resting on noise.
+    if fit.spread_m[1] < MIN_SPREAD_M {
         return Err(RegistrationError::Degenerate);
     }
-    let d = (u * v_t).determinant().signum();
-    let correction = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d));
-    let rotation = Rotation3::from_matrix_unchecked(u * correction * v_t);
-    let translation = to_mean - rotation * from_mean;
-    Ok(Isometry3::from_parts(
-        Translation3::from(translation),
-        UnitQuaternion::from_rotation_matrix(&rotation),
-    ))
+    Ok(fit.to_from_from)
 }
 
 /// Finds every marker in `frame` and solves the camera's pose in the robot base frame.
@@ -156,6 +141,7 @@ pub fn register_camera(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
 
     fn sample_points() -> Vec<Point3<f64>> {
         vec![

@@ -1,0 +1,6 @@
+//! Geometry both sides share: the ambulance co-registers cameras with it, the console aligns
+//! shapes and point clouds with it. Pure functions over nalgebra types; no I/O.
+
+mod rigid;
+
+pub use rigid::{RigidFit, RigidFitError, fit_rigid_weighted};
