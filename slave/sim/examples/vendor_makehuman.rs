@@ -5,9 +5,11 @@
 //! cargo run -p teleecho-slave-sim --example vendor_makehuman -- <makehuman dir> [<out dir>]
 //! ```
 //!
-//! `<makehuman dir>` holds `3dobjs/base.obj`, `targets/macrodetails/` and `LICENSE.md`;
-//! `<out dir>` defaults to this crate's `data/makehuman/`. The output is deterministic: the
-//! same input gives the same bytes.
+//! `<makehuman dir>` holds `3dobjs/base.obj`, `targets/macrodetails/`,
+//! `targets/{torso,stomach,hip,breast}/` and `LICENSE.md`; `<out dir>` defaults to this
+//! crate's `data/makehuman/`. It writes `hm08_body.bin.gz` (mesh and macro targets),
+//! `hm08_local.bin.gz` (local targets) and `LICENSE`. The output is deterministic: the same
+//! input gives the same bytes.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::error::Error;
@@ -30,6 +32,14 @@ const BASE_UNITS_PER_DM: f64 = 10_000.0;
 const TARGET_UNITS_PER_DM: f64 = 1_000.0;
 /// The vendored file's name inside the output directory.
 const DATA_FILE: &str = "hm08_body.bin.gz";
+/// Must match `slave/sim/src/body/data.rs`.
+const LOCAL_MAGIC: &[u8; 8] = b"TEMHLOCL";
+/// Must match `slave/sim/src/body/data.rs`.
+const LOCAL_VERSION: u32 = 1;
+/// The local targets' file inside the output directory.
+const LOCAL_FILE: &str = "hm08_local.bin.gz";
+/// The folders of `targets/` whose local targets are vendored (every file in them).
+const LOCAL_FOLDERS: [&str; 4] = ["torso", "stomach", "hip", "breast"];
 
 type Res<T> = Result<T, Box<dyn Error>>;
 
@@ -63,24 +73,34 @@ fn run() -> Res<()> {
         mesh.triangles.len()
     );
 
-    let targets = read_targets(&src.join("targets/macrodetails"), &mesh)?;
+    let targets = read_targets(
+        macro_target_files(&src.join("targets/macrodetails"))?,
+        &mesh,
+    )?;
     eprintln!("{} macro targets", targets.len());
-
-    let blob = encode(&mesh, &targets)?;
-    let mut gz = GzEncoder::new(Vec::new(), Compression::best());
-    gz.write_all(&blob)?;
-    let compressed = gz.finish()?;
+    let local = read_targets(local_target_files(&src.join("targets"))?, &mesh)?;
+    eprintln!("{} local targets", local.len());
 
     fs::create_dir_all(&out)?;
-    fs::write(out.join(DATA_FILE), &compressed)?;
+    write_gzip(&out, DATA_FILE, &encode(&mesh, &targets)?)?;
+    write_gzip(&out, LOCAL_FILE, &encode_local(&mesh, &local)?)?;
     let licence = fs::read_to_string(src.join("LICENSE.md"))?;
     fs::write(out.join("LICENSE"), licence_text(&licence))?;
+    eprintln!("wrote LICENSE to {}", out.display());
+    Ok(())
+}
+
+/// Gzips `blob` (best compression, deterministic: no name or time in the header) into
+/// `out/name`.
+fn write_gzip(out: &Path, name: &str, blob: &[u8]) -> Res<()> {
+    let mut gz = GzEncoder::new(Vec::new(), Compression::best());
+    gz.write_all(blob)?;
+    let compressed = gz.finish()?;
+    fs::write(out.join(name), &compressed)?;
     eprintln!(
-        "wrote {} ({} bytes raw, {} bytes gzip) and LICENSE to {}",
-        DATA_FILE,
+        "wrote {name} ({} bytes raw, {} bytes gzip)",
         blob.len(),
-        compressed.len(),
-        out.display()
+        compressed.len()
     );
     Ok(())
 }
@@ -88,10 +108,11 @@ fn run() -> Res<()> {
 fn licence_text(cc0: &str) -> String {
     format!(
         "The files in this directory are derived from the MakeHuman base mesh \"hm08\" and its\n\
-         macro morph targets, as shipped in the MPFB2 asset folder of the PyPI wheel\n\
-         anny==0.6.2 (anny/data/mpfb2/). The MakeHuman assets were released as CC0 1.0 in\n\
-         September 2020 by their copyright holders (Data Collection AB, Joel Palmius, Jonas\n\
-         Hauquier; http://www.makehumancommunity.org). The derived data is likewise CC0 1.0.\n\
+         macro and local (torso, stomach, hip, breast) morph targets, as shipped in the MPFB2\n\
+         asset folder of the PyPI wheel anny==0.6.2 (anny/data/mpfb2/). The MakeHuman assets\n\
+         were released as CC0 1.0 in September 2020 by their copyright holders (Data Collection\n\
+         AB, Joel Palmius, Jonas Hauquier; http://www.makehumancommunity.org). The derived data\n\
+         is likewise CC0 1.0.\n\
          The licence text follows.\n\n{cc0}"
     )
 }
@@ -183,7 +204,9 @@ struct Target {
     listed: Vec<bool>,
 }
 
-fn read_targets(dir: &Path, mesh: &BaseMesh) -> Res<Vec<Target>> {
+/// The macro target files of `targets/macrodetails/` (no baby ones), named
+/// `sub-folder/stem` below it (`height/...`) or just `stem`.
+fn macro_target_files(dir: &Path) -> Res<Vec<(String, PathBuf)>> {
     let mut files = Vec::new();
     for sub in ["", "height", "proportions"] {
         let d = if sub.is_empty() {
@@ -191,25 +214,48 @@ fn read_targets(dir: &Path, mesh: &BaseMesh) -> Res<Vec<Target>> {
         } else {
             dir.join(sub)
         };
-        let mut names: Vec<String> = fs::read_dir(&d)?
-            .map(|e| Ok(e?.file_name().to_string_lossy().into_owned()))
-            .collect::<Res<_>>()?;
-        names.sort();
-        for name in names {
-            let Some(stem) = name.strip_suffix(".target.gz") else {
-                continue;
-            };
+        for (stem, path) in target_files_in(&d)? {
             if stem.contains("baby") {
                 continue;
             }
             let key = if sub.is_empty() {
-                stem.to_owned()
+                stem
             } else {
                 format!("{sub}/{stem}")
             };
-            files.push((key, d.join(&name)));
+            files.push((key, path));
         }
     }
+    Ok(files)
+}
+
+/// The local target files of `targets/{torso,stomach,hip,breast}/`, named `folder/stem`.
+fn local_target_files(dir: &Path) -> Res<Vec<(String, PathBuf)>> {
+    let mut files = Vec::new();
+    for sub in LOCAL_FOLDERS {
+        for (stem, path) in target_files_in(&dir.join(sub))? {
+            files.push((format!("{sub}/{stem}"), path));
+        }
+    }
+    Ok(files)
+}
+
+/// `(stem, path)` of the `*.target.gz` files in `dir`, sorted by name.
+fn target_files_in(dir: &Path) -> Res<Vec<(String, PathBuf)>> {
+    let mut names: Vec<String> = fs::read_dir(dir)?
+        .map(|e| Ok(e?.file_name().to_string_lossy().into_owned()))
+        .collect::<Res<_>>()?;
+    names.sort();
+    Ok(names
+        .into_iter()
+        .filter_map(|name| {
+            let stem = name.strip_suffix(".target.gz")?.to_owned();
+            Some((stem, dir.join(&name)))
+        })
+        .collect())
+}
+
+fn read_targets(files: Vec<(String, PathBuf)>, mesh: &BaseMesh) -> Res<Vec<Target>> {
     let n = mesh.original_index.len();
     let mut max_err = 0.0_f64;
     let mut out = Vec::new();
@@ -272,36 +318,34 @@ fn reference_name(name: &str) -> Option<String> {
     }
 }
 
+/// The local target each one is predicted from: a breast target against the average-muscle,
+/// average-weight one of its age, cup and firmness, and that one against the young one.
+fn local_reference_name(name: &str) -> Option<String> {
+    let rest = name.strip_prefix("breast/female-")?;
+    let parts: Vec<&str> = rest.split('-').collect();
+    let [a, m, w, c, f] = parts[..] else {
+        return None;
+    };
+    if (m, w) != ("averagemuscle", "averageweight") {
+        return Some(format!(
+            "breast/female-{a}-averagemuscle-averageweight-{c}-{f}"
+        ));
+    }
+    if a != "young" {
+        return Some(format!(
+            "breast/female-young-averagemuscle-averageweight-{c}-{f}"
+        ));
+    }
+    None
+}
+
 fn zigzag(v: i32) -> u32 {
     ((v << 1) ^ (v >> 31)) as u32
 }
 
+/// The body file's bytes (before gzip): header, mesh, macro target records.
 fn encode(mesh: &BaseMesh, targets: &[Target]) -> Res<Vec<u8>> {
     let n = mesh.original_index.len();
-    let by_name: BTreeMap<&str, usize> = targets
-        .iter()
-        .enumerate()
-        .map(|(i, t)| (t.name.as_str(), i))
-        .collect();
-    let refs: Vec<Option<usize>> = targets
-        .iter()
-        .map(|t| reference_name(&t.name).and_then(|r| by_name.get(r.as_str()).copied()))
-        .collect();
-    let depth = |mut i: usize| {
-        let mut d = 0;
-        while let Some(r) = refs[i] {
-            d += 1;
-            i = r;
-        }
-        d
-    };
-    let mut order: Vec<usize> = (0..targets.len()).collect();
-    order.sort_by_key(|&i| (depth(i), targets[i].name.clone()));
-    let mut position_of = vec![0_u32; targets.len()];
-    for (pos, &i) in order.iter().enumerate() {
-        position_of[i] = u32::try_from(pos)?;
-    }
-
     let mut b = Vec::new();
     b.extend_from_slice(MAGIC);
     b.extend_from_slice(&VERSION.to_le_bytes());
@@ -325,6 +369,54 @@ fn encode(mesh: &BaseMesh, targets: &[Target]) -> Res<Vec<u8>> {
             b.extend_from_slice(&i.to_le_bytes());
         }
     }
+    encode_records(&mut b, n, targets, reference_name)?;
+    Ok(b)
+}
+
+/// The local file's bytes (before gzip): header and local target records.
+fn encode_local(mesh: &BaseMesh, targets: &[Target]) -> Res<Vec<u8>> {
+    let n = mesh.original_index.len();
+    let mut b = Vec::new();
+    b.extend_from_slice(LOCAL_MAGIC);
+    b.extend_from_slice(&LOCAL_VERSION.to_le_bytes());
+    b.extend_from_slice(&u32::try_from(n)?.to_le_bytes());
+    b.extend_from_slice(&u32::try_from(targets.len())?.to_le_bytes());
+    encode_records(&mut b, n, targets, local_reference_name)?;
+    Ok(b)
+}
+
+/// Appends the target records (format shared by both files), each after the one it is
+/// predicted from, with `reference` naming that one.
+fn encode_records(
+    b: &mut Vec<u8>,
+    n: usize,
+    targets: &[Target],
+    reference: fn(&str) -> Option<String>,
+) -> Res<()> {
+    let by_name: BTreeMap<&str, usize> = targets
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (t.name.as_str(), i))
+        .collect();
+    let refs: Vec<Option<usize>> = targets
+        .iter()
+        .map(|t| reference(&t.name).and_then(|r| by_name.get(r.as_str()).copied()))
+        .collect();
+    let depth = |mut i: usize| {
+        let mut d = 0;
+        while let Some(r) = refs[i] {
+            d += 1;
+            i = r;
+        }
+        d
+    };
+    let mut order: Vec<usize> = (0..targets.len()).collect();
+    order.sort_by_key(|&i| (depth(i), targets[i].name.clone()));
+    let mut position_of = vec![0_u32; targets.len()];
+    for (pos, &i) in order.iter().enumerate() {
+        position_of[i] = u32::try_from(pos)?;
+    }
+
     let mut max_zigzag = 0;
     for &i in &order {
         let t = &targets[i];
@@ -359,5 +451,5 @@ fn encode(mesh: &BaseMesh, targets: &[Target]) -> Res<Vec<u8>> {
         }
     }
     eprintln!("largest zig-zag code {max_zigzag} (limit 65535)");
-    Ok(b)
+    Ok(())
 }

@@ -15,9 +15,9 @@ pub mod world;
 
 pub use arm::SimArm;
 pub use body::{
-    BodyError, BodyMesh, BodyParams, Landmarks, ObjError, ObjProblem, PatientPose, RaceMix,
-    TissueRegion, TorsoCoords, load_obj, original_vertex_indices, parse_obj, synthesize,
-    synthesize_with_race,
+    BodyError, BodyMesh, BodyParams, Landmarks, LocalTargets, ObjError, ObjProblem, PatientPose,
+    RaceMix, TissueRegion, TorsoCoords, load_obj, original_vertex_indices, parse_obj, synthesize,
+    synthesize_with_local, synthesize_with_race,
 };
 pub use breathing::{Breathing, BreathingError};
 pub use camera::{KinectModel, Marker, Scene, SimCamera, default_markers, default_rig};

@@ -1,5 +1,6 @@
-//! The vendored MakeHuman data (`data/makehuman/hm08_body.bin.gz`, format version 1; see
-//! `data/makehuman/README.md`), decoded once on first use.
+//! The vendored MakeHuman data (`data/makehuman/hm08_body.bin.gz`, format version 1, and
+//! `data/makehuman/hm08_local.bin.gz`, local format version 1; see
+//! `data/makehuman/README.md`), each decoded once on first use.
 //!
 //! Layout of the gunzipped bytes, all integers little-endian:
 //!
@@ -20,6 +21,13 @@
 //! values (the first against 0); a value is the target's offset minus its reference
 //! target's offset at that vertex, in units of 1e-4 m. Offsets of vertices a record does not
 //! list equal its reference's (or zero without one).
+//!
+//! The local targets' file has the same records after a shorter header:
+//!
+//! ```text
+//! magic "TEMHLOCL" | version u32 = 1 | n_vertices u32 (the body's) | n_targets u32
+//! n_targets records (names with their folder: "torso/measure-waist-circ-incr")
+//! ```
 
 use std::io::Read;
 use std::sync::OnceLock;
@@ -30,11 +38,17 @@ use super::BodyError;
 
 /// The vendored file.
 static DATA_GZ: &[u8] = include_bytes!("../../data/makehuman/hm08_body.bin.gz");
+/// The vendored local targets.
+static LOCAL_GZ: &[u8] = include_bytes!("../../data/makehuman/hm08_local.bin.gz");
 
 /// First bytes of the decompressed data.
 const MAGIC: &[u8; 8] = b"TEMHBODY";
 /// The format version this decoder reads.
 const VERSION: u32 = 1;
+/// First bytes of the decompressed local targets' file.
+const LOCAL_MAGIC: &[u8; 8] = b"TEMHLOCL";
+/// The local targets' format version this decoder reads.
+const LOCAL_VERSION: u32 = 1;
 /// Metres per unit of a base position.
 const BASE_UNIT_M: f64 = 1e-5;
 /// Metres per unit of a target offset.
@@ -102,8 +116,17 @@ pub(crate) struct Model {
     pub(crate) base_m: Vec<[f64; 3]>,
     pub(crate) triangles: Vec<[u32; 3]>,
     pub(crate) slots: Slots,
+    targets: TargetSet,
+}
+
+/// Sparse morph targets stored as records (see the module documentation), each decoded on
+/// first use.
+#[derive(Debug)]
+pub(crate) struct TargetSet {
+    n_vertices: usize,
     bytes: Vec<u8>,
     records: Vec<Record>,
+    names: Vec<String>,
     decoded: Vec<OnceLock<Result<Target, BodyError>>>,
 }
 
@@ -121,7 +144,31 @@ impl Model {
     /// Number of targets.
     #[cfg(test)]
     pub(crate) fn target_count(&self) -> usize {
+        self.targets.len()
+    }
+
+    /// Target `k`, decoded on first use (with the targets it is predicted from).
+    pub(crate) fn target(&self, k: usize) -> Result<&Target, BodyError> {
+        self.targets.target(k)
+    }
+}
+
+impl TargetSet {
+    /// Number of targets.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
         self.records.len()
+    }
+
+    /// The index of the target called `name` (`"torso/measure-waist-circ-incr"`).
+    pub(crate) fn find(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
+    /// The target names, in record order.
+    #[cfg(test)]
+    pub(crate) fn names(&self) -> &[String] {
+        &self.names
     }
 
     /// Target `k`, decoded on first use (with the targets it is predicted from).
@@ -138,7 +185,7 @@ impl Model {
             Some(r) => Some(self.target(r)?),
             None => None,
         };
-        let n = self.base_m.len();
+        let n = self.n_vertices;
         let mask = &self.bytes[rec.mask_at..rec.mask_at + n.div_ceil(8)];
         let mut listed = Vec::with_capacity(rec.count);
         for (byte_index, &byte) in mask.iter().enumerate() {
@@ -214,6 +261,15 @@ pub(crate) fn model() -> Result<&'static Model, BodyError> {
         .map_err(Clone::clone)
 }
 
+/// The vendored local targets (torso, stomach, hip, breast), decoded on first use.
+pub(crate) fn local_targets() -> Result<&'static TargetSet, BodyError> {
+    static LOCAL: OnceLock<Result<TargetSet, BodyError>> = OnceLock::new();
+    LOCAL
+        .get_or_init(|| decode_local(LOCAL_GZ, model()?.base_m.len()))
+        .as_ref()
+        .map_err(Clone::clone)
+}
+
 fn corrupt(what: &'static str) -> BodyError {
     BodyError::CorruptData(what)
 }
@@ -252,12 +308,18 @@ impl<'a> Reader<'a> {
     }
 }
 
-fn decode(gz: &[u8]) -> Result<Model, BodyError> {
+/// The inflated bytes of a gzip stream, refusing more than [`MAX_INFLATED_BYTES`].
+fn inflate(gz: &[u8]) -> Result<Vec<u8>, BodyError> {
     let mut bytes = Vec::new();
     GzDecoder::new(gz)
         .take(MAX_INFLATED_BYTES)
         .read_to_end(&mut bytes)
         .map_err(|_| corrupt("not a valid gzip stream"))?;
+    Ok(bytes)
+}
+
+fn decode(gz: &[u8]) -> Result<Model, BodyError> {
+    let bytes = inflate(gz)?;
     let mut r = Reader { bytes: &bytes };
     if r.take(MAGIC.len())? != MAGIC {
         return Err(corrupt("bad magic"));
@@ -301,6 +363,43 @@ fn decode(gz: &[u8]) -> Result<Model, BodyError> {
         return Err(corrupt("triangle index out of range"));
     }
 
+    let (records, names) = read_records(&mut r, &bytes, n, n_targets)?;
+    let slots = slots(&names);
+    Ok(Model {
+        original_index,
+        base_m,
+        triangles,
+        slots,
+        targets: TargetSet::new(n, bytes, records, names),
+    })
+}
+
+/// Decodes the local targets' file, for a body of `n_vertices` vertices.
+fn decode_local(gz: &[u8], n_vertices: usize) -> Result<TargetSet, BodyError> {
+    let bytes = inflate(gz)?;
+    let mut r = Reader { bytes: &bytes };
+    if r.take(LOCAL_MAGIC.len())? != LOCAL_MAGIC {
+        return Err(corrupt("bad magic in the local targets"));
+    }
+    if r.u32()? != LOCAL_VERSION {
+        return Err(corrupt("unsupported local targets format version"));
+    }
+    if r.count()? != n_vertices {
+        return Err(corrupt("local targets are for another vertex count"));
+    }
+    let n_targets = r.count()?;
+    let (records, names) = read_records(&mut r, &bytes, n_vertices, n_targets)?;
+    Ok(TargetSet::new(n_vertices, bytes, records, names))
+}
+
+/// Reads `n_targets` records (checking their layout, not yet their values) up to the end
+/// of `whole`, which `r` reads.
+fn read_records(
+    r: &mut Reader<'_>,
+    whole: &[u8],
+    n: usize,
+    n_targets: usize,
+) -> Result<(Vec<Record>, Vec<String>), BodyError> {
     let mask_len = n.div_ceil(8);
     let mut records = Vec::with_capacity(n_targets.min(4096));
     let mut names = Vec::with_capacity(n_targets.min(4096));
@@ -314,10 +413,10 @@ fn decode(gz: &[u8]) -> Result<Model, BodyError> {
             i if (i as usize) < k => Some(i as usize),
             _ => return Err(corrupt("reference to a later target")),
         };
-        let mask_at = r.offset(&bytes);
+        let mask_at = r.offset(whole);
         r.take(mask_len)?;
         let count = r.count()?;
-        let planes_at = r.offset(&bytes);
+        let planes_at = r.offset(whole);
         r.take(count.checked_mul(6).ok_or(corrupt("count too large"))?)?;
         records.push(Record {
             reference,
@@ -330,17 +429,20 @@ fn decode(gz: &[u8]) -> Result<Model, BodyError> {
     if !r.bytes.is_empty() {
         return Err(corrupt("trailing bytes"));
     }
-    let slots = slots(&names);
-    let decoded = records.iter().map(|_| OnceLock::new()).collect();
-    Ok(Model {
-        original_index,
-        base_m,
-        triangles,
-        slots,
-        bytes,
-        records,
-        decoded,
-    })
+    Ok((records, names))
+}
+
+impl TargetSet {
+    fn new(n_vertices: usize, bytes: Vec<u8>, records: Vec<Record>, names: Vec<String>) -> Self {
+        let decoded = records.iter().map(|_| OnceLock::new()).collect();
+        TargetSet {
+            n_vertices,
+            bytes,
+            records,
+            names,
+            decoded,
+        }
+    }
 }
 
 fn position(list: &[&str], name: &str) -> Option<usize> {
@@ -473,5 +575,183 @@ mod tests {
             decode(&bytes).unwrap_err(),
             BodyError::CorruptData("unsupported format version")
         );
+    }
+
+    fn gzip(raw: &[u8]) -> Vec<u8> {
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        std::io::Write::write_all(&mut gz, raw).unwrap();
+        gz.finish().unwrap()
+    }
+
+    /// One record: name, reference, and `(vertex, [x, y, z])` values (ascending vertices,
+    /// residuals against the reference), encoded as the generator does.
+    fn record(
+        out: &mut Vec<u8>,
+        n: usize,
+        name: &str,
+        reference: u32,
+        values: &[(usize, [i32; 3])],
+    ) {
+        out.extend_from_slice(&(name.len() as u16).to_le_bytes());
+        out.extend_from_slice(name.as_bytes());
+        out.extend_from_slice(&reference.to_le_bytes());
+        let mut mask = vec![0_u8; n.div_ceil(8)];
+        for &(v, _) in values {
+            mask[v / 8] |= 1 << (v % 8);
+        }
+        out.extend_from_slice(&mask);
+        out.extend_from_slice(&(values.len() as u32).to_le_bytes());
+        for c in 0..3 {
+            let mut prev = 0_i32;
+            let codes: Vec<u32> = values
+                .iter()
+                .map(|(_, d)| {
+                    let z = ((d[c] - prev) << 1) ^ ((d[c] - prev) >> 31);
+                    prev = d[c];
+                    z as u32
+                })
+                .collect();
+            out.extend(codes.iter().map(|z| (z & 0xff) as u8));
+            out.extend(codes.iter().map(|z| ((z >> 8) & 0xff) as u8));
+        }
+    }
+
+    /// A small local targets' file for a 10-vertex body: "a", and "b" against "a".
+    fn small_local_file() -> Vec<u8> {
+        let mut raw = Vec::new();
+        raw.extend_from_slice(LOCAL_MAGIC);
+        raw.extend_from_slice(&LOCAL_VERSION.to_le_bytes());
+        raw.extend_from_slice(&10_u32.to_le_bytes());
+        raw.extend_from_slice(&2_u32.to_le_bytes());
+        record(
+            &mut raw,
+            10,
+            "x/a",
+            u32::MAX,
+            &[(1, [5, -3, 0]), (9, [-100, 7, 2])],
+        );
+        record(&mut raw, 10, "x/b", 0, &[(1, [-5, 3, 0]), (4, [1, 1, 1])]);
+        raw
+    }
+
+    #[test]
+    fn vendored_local_targets_decode() {
+        let set = local_targets().unwrap();
+        assert_eq!(set.len(), 284);
+        for k in 0..set.len() {
+            assert!(
+                !set.target(k).unwrap().vertices.is_empty(),
+                "{}",
+                set.names()[k]
+            );
+        }
+        // A known value: the pregnant belly moves a vertex 91.1 mm forward at most.
+        let t = set
+            .target(set.find("stomach/stomach-pregnant-incr").unwrap())
+            .unwrap();
+        assert_eq!(t.offsets.iter().map(|d| d[2]).max(), Some(911));
+        assert_eq!(
+            decode_local(LOCAL_GZ, 13_379).unwrap_err(),
+            BodyError::CorruptData("local targets are for another vertex count")
+        );
+    }
+
+    #[test]
+    fn local_records_decode_with_their_references() {
+        let set = decode_local(&gzip(&small_local_file()), 10).unwrap();
+        assert_eq!(set.find("x/b"), Some(1));
+        let a = set.target(0).unwrap();
+        assert_eq!(a.vertices, [1, 9]);
+        assert_eq!(a.offsets, [[5, -3, 0], [-100, 7, 2]]);
+        // b = a + residual; vertex 1 cancels out, so it is dropped.
+        let b = set.target(1).unwrap();
+        assert_eq!(b.vertices, [4, 9]);
+        assert_eq!(b.offsets, [[1, 1, 1], [-100, 7, 2]]);
+    }
+
+    #[test]
+    fn damaged_local_data_is_refused() {
+        let good = small_local_file();
+        let refuse = |raw: &[u8], what: &str| {
+            assert_eq!(
+                decode_local(&gzip(raw), 10).unwrap_err(),
+                BodyError::CorruptData(match what {
+                    "magic" => "bad magic in the local targets",
+                    "version" => "unsupported local targets format version",
+                    "count" => "local targets are for another vertex count",
+                    "truncated" => "truncated",
+                    "trailing" => "trailing bytes",
+                    "later" => "reference to a later target",
+                    _ => unreachable!(),
+                })
+            );
+        };
+        let mut bad = good.clone();
+        bad[0] = b'X';
+        refuse(&bad, "magic");
+        let mut bad = good.clone();
+        bad[8] = 2;
+        refuse(&bad, "version");
+        let mut bad = good.clone();
+        bad[12] = 11;
+        refuse(&bad, "count");
+        refuse(&good[..good.len() - 1], "truncated");
+        refuse(&good[..20], "truncated");
+        let mut bad = good.clone();
+        bad.push(0);
+        refuse(&bad, "trailing");
+        // Record "x/b" names itself as its reference.
+        let at = 20 + 2 + 3 + 4 + 2 + 4 + 12 + 2 + 3;
+        let mut bad = good.clone();
+        bad[at..at + 4].copy_from_slice(&1_u32.to_le_bytes());
+        refuse(&bad, "later");
+        assert!(matches!(
+            decode_local(b"\x1f\x8b garbage", 10),
+            Err(BodyError::CorruptData("not a valid gzip stream"))
+        ));
+        // A mask bit beyond the vertices.
+        let mut raw = good[..20].to_vec();
+        record(&mut raw, 10, "x/a", u32::MAX, &[(15, [1, 0, 0])]);
+        raw[16..20].copy_from_slice(&1_u32.to_le_bytes());
+        let set = decode_local(&gzip(&raw), 10).unwrap();
+        assert_eq!(
+            set.target(0).unwrap_err(),
+            BodyError::CorruptData("mask and count disagree")
+        );
+        // An offset beyond i16: two residuals of 30,000 units add up to 60,000.
+        let mut raw = good[..20].to_vec();
+        record(&mut raw, 10, "x/a", u32::MAX, &[(1, [30_000, 0, 0])]);
+        record(&mut raw, 10, "x/b", 0, &[(1, [30_000, 0, 0])]);
+        let set = decode_local(&gzip(&raw), 10).unwrap();
+        assert_eq!(set.target(0).unwrap().offsets, [[30_000, 0, 0]]);
+        assert_eq!(
+            set.target(1).unwrap_err(),
+            BodyError::CorruptData("offset out of range")
+        );
+    }
+
+    #[test]
+    fn arbitrary_local_bytes_never_panic() {
+        // Every truncation and, per byte, a few corruptions of a small valid file (a cheap
+        // deterministic fuzz): decoding returns, Ok or a typed error.
+        let good = small_local_file();
+        let mut cases: Vec<Vec<u8>> = (0..good.len()).map(|n| good[..n].to_vec()).collect();
+        for i in 0..good.len() {
+            for x in [0x01_u8, 0x80, 0xff] {
+                let mut bad = good.clone();
+                bad[i] ^= x;
+                cases.push(bad);
+            }
+        }
+        let mut decoded = 0;
+        for raw in &cases {
+            if let Ok(set) = decode_local(&gzip(raw), 10) {
+                decoded += 1;
+                for k in 0..set.len() {
+                    let _ = set.target(k);
+                }
+            }
+        }
+        assert!(decoded > 0 && decoded < cases.len());
     }
 }

@@ -12,9 +12,11 @@
 //!
 //! Synthesis follows MakeHuman's macro scheme: the base mesh plus a weighted sum of
 //! morph targets, weighted by gender, age, muscle, weight, height and proportions (and
-//! race, by default an even mix). All bodies share the base mesh's vertex order, so any two
-//! are in full point correspondence; [`original_vertex_indices`] maps a body's vertices to
-//! MakeHuman's `base.obj` (which also has helper geometry this crate drops).
+//! race, by default an even mix), optionally followed by MakeHuman's local torso
+//! modifiers ([`LocalTargets`]: waist, bust, belly, hips, breast size, ...). All bodies
+//! share the base mesh's vertex order, so any two are in full point correspondence;
+//! [`original_vertex_indices`] maps a body's vertices to MakeHuman's `base.obj` (which also
+//! has helper geometry this crate drops).
 //!
 //! The body keeps MakeHuman's rest pose: arms slightly abducted, elbows a little bent with
 //! the forearms and hands raised in front of the hips (lying down, up to about 0.4 m above
@@ -22,6 +24,7 @@
 
 mod data;
 mod landmarks;
+mod local;
 mod obj;
 
 use std::path::Path;
@@ -31,6 +34,7 @@ use teleecho_slave_core::robot::surface::{HeightField, SurfaceError};
 use thiserror::Error;
 
 pub use landmarks::{Landmarks, TissueRegion, TorsoCoords};
+pub use local::LocalTargets;
 pub use obj::{ObjError, ObjProblem, load_obj, parse_obj};
 
 pub(crate) use landmarks::{TorsoGeometry, smoothstep};
@@ -153,6 +157,20 @@ pub enum BodyError {
     /// The [`RaceMix`] shares are negative, not finite, or all zero.
     #[error("race shares must be finite, non-negative and not all zero")]
     InvalidRace,
+    /// A [`LocalTargets`] value is NaN or outside `[-1, 1]`.
+    #[error("local target `{name}` = {value} must be a number in [-1, 1]")]
+    LocalOutOfRange {
+        /// The modifier.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// No [`LocalTargets`] modifier has this name.
+    #[error("no local target is called `{0}`")]
+    UnknownLocalTarget(String),
+    /// An item of a [`LocalTargets`] list is not `name=number`.
+    #[error("local target item `{0}` is not name=number")]
+    BadLocalSpec(String),
     /// The vendored MakeHuman data did not decode (a bad regeneration).
     #[error("the vendored MakeHuman data is corrupt: {0}")]
     CorruptData(&'static str),
@@ -275,11 +293,24 @@ pub fn synthesize(params: &BodyParams) -> Result<BodyMesh, BodyError> {
 
 /// [`synthesize`] with a chosen race mix.
 pub fn synthesize_with_race(params: &BodyParams, race: &RaceMix) -> Result<BodyMesh, BodyError> {
+    synthesize_with_local(params, race, &LocalTargets::default())
+}
+
+/// [`synthesize_with_race`] followed by MakeHuman's local torso modifiers `local`, added
+/// after the macro targets as MakeHuman adds modifier targets (a linear blend; see
+/// [`LocalTargets`]). All zero gives exactly [`synthesize_with_race`]'s body.
+pub fn synthesize_with_local(
+    params: &BodyParams,
+    race: &RaceMix,
+    local: &LocalTargets,
+) -> Result<BodyMesh, BodyError> {
     params.validate()?;
     let race = race.weights()?;
     let model = data::model()?;
+    let mut targets = weighted_targets(model, params, race)?;
+    targets.extend(local::weighted_local_targets(params, local)?);
     let mut p = model.base_m.clone();
-    for (target, w) in weighted_targets(model, params, race)? {
+    for (target, w) in targets {
         let k = w * TARGET_UNIT_M;
         for (&v, d) in target.vertices.iter().zip(&target.offsets) {
             let q = &mut p[v as usize];
