@@ -80,6 +80,11 @@ fn decode_cloud_target_survives_the_corpus() {
 }
 
 #[test]
+fn decode_shape_model_target_survives_the_corpus() {
+    run_target(env!("CARGO_BIN_EXE_decode_shape_model"));
+}
+
+#[test]
 fn checks_hold_on_the_corpus_in_process() {
     for file in corpus() {
         let bytes = std::fs::read(&file).expect("read");

@@ -6,7 +6,10 @@
 
 mod config;
 mod event;
+pub mod fit;
+pub mod plan;
 mod session;
+pub mod shape;
 pub mod stream_meter;
 
 pub use config::MasterConfig;

@@ -1,0 +1,475 @@
+//! Evaluation support shared by the fit benchmark (`master/core/benches/fit.rs`) and the
+//! end-to-end fitting test (`tests/tests/fitting.rs`, through `#[path]`): a torso model
+//! over a synthesised MakeHuman population (or the shipped model once it exists), the
+//! simulated ambulance's two Kinects rendering the patient into the streamed cloud (true
+//! camera poses, the agent's crop box and 10 mm voxels), and errors against the
+//! simulator's ground truth.
+#![allow(
+    dead_code,
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    reason = "evaluation code: each user takes what it needs, and a broken set-up should stop it"
+)]
+
+use nalgebra::{
+    Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
+};
+use teleecho_master_core::fit::{Fit, vertex_normals};
+use teleecho_master_core::shape::{BuildOptions, ShapeModel, build_model, shipped_model};
+use teleecho_slave_core::perception::{Cloud, CropBox, VoxelGrid, VoxelOrder, deproject_cropped};
+use teleecho_slave_sim::camera::{KinectModel, Scene, SimCamera, default_bed_from_cameras};
+use teleecho_slave_sim::{
+    BodyMesh, BodyParams, Breathing, Landmarks, LocalTargets, RaceMix, SimPatient, SimRobot,
+    SimRobotConfig, TissueRegion, original_vertex_indices, synthesize, synthesize_with_local,
+};
+
+/// A model and, for each model point, the body vertex it corresponds to.
+pub struct EvalModel {
+    /// The shape model.
+    pub model: ShapeModel,
+    /// Body vertex index of each model point.
+    pub body_index: Vec<u32>,
+    /// Where it came from.
+    pub source: String,
+}
+
+fn params(
+    gender: f64,
+    age: f64,
+    muscle: f64,
+    weight: f64,
+    height: f64,
+    proportions: f64,
+) -> BodyParams {
+    BodyParams {
+        gender,
+        age,
+        muscle,
+        weight,
+        height,
+        proportions,
+    }
+}
+
+/// The shipped model if it decodes, else one built here over 72 synthesised bodies
+/// (gender 0/1, age 15/25/60 years, weight 0.2/0.5/0.9, muscle 0.2/0.8, height 0.3/0.7),
+/// cropped to the torso (neck to pubis, arms off) on the average body, 95 % of the
+/// variance.
+pub fn eval_model() -> EvalModel {
+    if let Ok(shipped) = shipped_model() {
+        let originals = original_vertex_indices().unwrap();
+        let mut body_of_original = std::collections::HashMap::new();
+        for (k, &o) in originals.iter().enumerate() {
+            body_of_original.insert(o, k as u32);
+        }
+        let body_index: Option<Vec<u32>> = shipped
+            .original_index
+            .iter()
+            .map(|o| body_of_original.get(o).copied())
+            .collect();
+        if let Some(body_index) = body_index {
+            return EvalModel {
+                model: shipped.model,
+                body_index,
+                source: "shipped".into(),
+            };
+        }
+    }
+    let average = synthesize(&BodyParams::default()).unwrap();
+    let landmarks = Landmarks::from_mesh(&average).unwrap();
+    let keep: Vec<bool> = average
+        .vertices_m
+        .iter()
+        .map(|v| landmarks.region(v.x, v.y) != TissueRegion::Other)
+        .collect();
+    let body_index: Vec<u32> = (0..keep.len() as u32)
+        .filter(|&i| keep[i as usize])
+        .collect();
+    let mut new_index = vec![u32::MAX; keep.len()];
+    for (k, &i) in body_index.iter().enumerate() {
+        new_index[i as usize] = k as u32;
+    }
+    let triangles: Vec<[u32; 3]> = average
+        .triangles
+        .iter()
+        .filter(|t| t.iter().all(|&i| keep[i as usize]))
+        .map(|t| t.map(|i| new_index[i as usize]))
+        .collect();
+    let mut shapes = Vec::new();
+    for gender in [0.0, 1.0] {
+        for age in [0.277, 0.5, 0.75] {
+            for weight in [0.2, 0.5, 0.9] {
+                for muscle in [0.2, 0.8] {
+                    for height in [0.3, 0.7] {
+                        let body =
+                            synthesize(&params(gender, age, muscle, weight, height, 0.5)).unwrap();
+                        shapes.push(
+                            body_index
+                                .iter()
+                                .map(|&i| body.vertices_m[i as usize])
+                                .collect(),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    let built = build_model(&shapes, &triangles, &BuildOptions::default(), &mut |_| {}).unwrap();
+    EvalModel {
+        model: built.model,
+        body_index,
+        source: format!("built here from {} bodies", shapes.len()),
+    }
+}
+
+/// Ten bodies outside the training grid: other parameter values, race mixes and local
+/// torso targets (waist, bust, belly, ...).
+pub fn unseen_bodies() -> Vec<(String, BodyMesh)> {
+    let local = |s: &str| s.parse::<LocalTargets>().unwrap();
+    let specs: [(BodyParams, &str); 10] = [
+        (params(0.3, 0.65, 0.45, 0.65, 0.55, 0.4), ""),
+        (params(0.9, 0.4, 0.6, 0.35, 0.45, 0.7), "waist=0.4"),
+        (params(0.1, 0.55, 0.35, 0.7, 0.4, 0.6), "bust=0.5"),
+        (params(0.6, 0.9, 0.3, 0.8, 0.5, 0.3), "belly=0.6"),
+        (params(0.0, 0.35, 0.5, 0.4, 0.6, 0.5), "breast_size=0.5"),
+        (params(1.0, 0.6, 0.9, 0.6, 0.65, 0.8), "shoulders=0.3"),
+        (params(0.45, 0.3, 0.4, 0.25, 0.35, 0.5), "torso_depth=-0.3"),
+        (
+            params(0.75, 0.7, 0.55, 0.95, 0.55, 0.4),
+            "belly=0.3,waist=0.3",
+        ),
+        (params(0.2, 0.45, 0.65, 0.5, 0.5, 0.9), "hips=0.5"),
+        (params(0.85, 0.5, 0.2, 0.55, 0.7, 0.2), "torso_width=0.3"),
+    ];
+    specs
+        .iter()
+        .enumerate()
+        .map(|(i, (p, l))| {
+            let race = RaceMix {
+                african: (i % 3) as f64,
+                asian: ((i + 1) % 3) as f64,
+                caucasian: 1.0,
+            };
+            let body = synthesize_with_local(p, &race, &local(l)).unwrap();
+            (format!("body{i} {p:?} {l}"), body)
+        })
+        .collect()
+}
+
+/// The simulated ambulance's cameras rendering one world into streamed clouds.
+pub struct Rig {
+    /// The patient (ground truth).
+    pub patient: SimPatient,
+    /// The arm at home (an occluder in camera 1's view).
+    pub robot: SimRobot,
+    /// `robot_base_from_bed`.
+    pub robot_base_from_bed: Isometry3<f64>,
+    cameras: Vec<SimCamera>,
+    crop: CropBox,
+    voxels: VoxelGrid,
+    merged: Cloud,
+    out: Cloud,
+}
+
+impl Rig {
+    /// `body_in_bed` breathing as `breathing` on the bed, the arm at home, the default
+    /// rig's two Kinects (noise seed `seed`).
+    pub fn new(body_in_bed: BodyMesh, breathing: Breathing, seed: u64) -> Rig {
+        let patient = SimPatient::new(body_in_bed, breathing).unwrap();
+        let robot = SimRobot::new(SimRobotConfig::default());
+        let robot_base_from_bed = robot.bed_from_robot_base().inverse();
+        let cameras = default_bed_from_cameras()
+            .iter()
+            .enumerate()
+            .map(|(i, pose)| {
+                SimCamera::new(
+                    &format!("cam{i}"),
+                    *pose,
+                    KinectModel::default(),
+                    seed + i as u64,
+                )
+            })
+            .collect();
+        // The agent's region of interest (slave/agent sim_cameras.rs CloudOptions).
+        let crop = CropBox {
+            robot_base_from_box: robot_base_from_bed * Isometry3::translation(0.0, 0.25, 0.215),
+            half_extent_m: Vector3::new(0.4, 0.5, 0.2),
+        };
+        Rig {
+            patient,
+            robot,
+            robot_base_from_bed,
+            cameras,
+            crop,
+            voxels: VoxelGrid::new(),
+            merged: Cloud::default(),
+            out: Cloud::default(),
+        }
+    }
+
+    /// The cloud at `t_s` (robot base frame, metres): both cameras, cropped, 10 mm voxels.
+    pub fn cloud(&mut self, t_s: f64) -> Vec<[f32; 3]> {
+        let mut scene = Scene::ambulance(&self.patient.surface_at(t_s), None);
+        scene.add_arm(
+            self.robot.arm(),
+            &self.robot.bed_from_robot_base(),
+            &self.robot.arm_sample().joint_positions_rad,
+        );
+        self.merged.clear();
+        for camera in &mut self.cameras {
+            let frame = camera.render(&scene, t_s);
+            let robot_base_from_camera = self.robot_base_from_bed * camera.bed_from_camera;
+            let k = KinectModel::default();
+            deproject_cropped(
+                &frame,
+                &robot_base_from_camera,
+                &self.crop,
+                (k.min_depth_m, k.max_depth_m),
+                &mut self.merged,
+            )
+            .unwrap();
+        }
+        self.voxels
+            .downsample(&self.merged, 0.010, VoxelOrder::default(), &mut self.out)
+            .unwrap();
+        self.out.points_m.clone()
+    }
+
+    /// The true skin at `t_s`, bed frame.
+    pub fn surface_in_bed(&self, t_s: f64) -> BodyMesh {
+        self.patient.surface_at(t_s)
+    }
+}
+
+/// The closest point of triangle `abc` to `p` (Ericson, Real-Time Collision Detection 5.1.5).
+pub fn closest_on_triangle(
+    p: &Point3<f64>,
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    c: &Point3<f64>,
+) -> Point3<f64> {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(&ap), ac.dot(&ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return *a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(&bp), ac.dot(&bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return *b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(&cp), ac.dot(&cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return *c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
+/// Errors of a fit against the true body.
+#[derive(Debug, Clone, Copy)]
+pub struct FitErrors {
+    /// RMS distance of the fitted anterior vertices (normal within 60° of up) to the true
+    /// skin, metres.
+    pub anterior_rms_m: f64,
+    /// Their largest distance, metres.
+    pub anterior_max_m: f64,
+    /// Pose error against the Procrustes fit of the model's mean onto the true torso:
+    /// translation, metres...
+    pub translation_m: f64,
+    /// ...and rotation, radians...
+    pub rotation_rad: f64,
+    /// ...about this axis (model frame).
+    pub rotation_axis: Vector3<f64>,
+    /// The reference pose (`robot_base_from_model` of the mean's Procrustes fit).
+    pub reference: Isometry3<f64>,
+}
+
+/// Errors of `fit` against `surface_in_bed` (the true skin when the cloud was taken).
+pub fn fit_errors(
+    eval: &EvalModel,
+    fit: &Fit,
+    surface_in_bed: &BodyMesh,
+    robot_base_from_bed: &Isometry3<f64>,
+) -> FitErrors {
+    let fitted = fit.shape_in_robot_base(&eval.model).unwrap();
+    let normals = vertex_normals(&fitted, &eval.model.triangles);
+    let bed_from_robot_base = robot_base_from_bed.inverse();
+    let front: Vec<Point3<f64>> = fitted
+        .iter()
+        .zip(&normals)
+        .filter(|(_, n)| n.z > 0.5)
+        .map(|(p, _)| bed_from_robot_base * p)
+        .collect();
+    let d = surface_distances(&front, surface_in_bed);
+    let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+    let truth: Vec<Point3<f64>> = eval
+        .body_index
+        .iter()
+        .map(|&i| robot_base_from_bed * surface_in_bed.vertices_m[i as usize])
+        .collect();
+    let reference = kabsch(&eval.model.mean_m, &truth);
+    let diff = reference.inverse() * fit.robot_base_from_model;
+    FitErrors {
+        anterior_rms_m: rms,
+        anterior_max_m: d.iter().copied().fold(0.0, f64::max),
+        translation_m: diff.translation.vector.norm(),
+        rotation_rad: diff.rotation.angle(),
+        rotation_axis: diff
+            .rotation
+            .axis()
+            .map_or(Vector3::zeros(), |a| a.into_inner()),
+        reference,
+    }
+}
+
+/// The rigid transform taking `from` onto `to` in the least-squares sense (Kabsch; here
+/// so the tests crate needs no geometry dependency).
+pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Isometry3<f64> {
+    let n = from.len() as f64;
+    let cf = from.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
+    let ct = to.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
+    let mut h = Matrix3::zeros();
+    for (f, t) in from.iter().zip(to) {
+        h += (t.coords - ct) * (f.coords - cf).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (u, v_t) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let d = (u * v_t).determinant().signum();
+    let r = Rotation3::from_matrix_unchecked(
+        u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t,
+    );
+    Isometry3::from_parts(
+        Translation3::from(ct - r * cf),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
+}
+
+/// Exact distance from each query to the mesh (brute force over triangles near each
+/// query via a coarse bucket grid over triangle centroids).
+pub fn surface_distances(queries: &[Point3<f64>], mesh: &BodyMesh) -> Vec<f64> {
+    let cell = 0.05;
+    let mut buckets: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = Default::default();
+    let key = |p: &Point3<f64>| {
+        (
+            (p.x / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.z / cell).floor() as i64,
+        )
+    };
+    for (k, t) in mesh.triangles.iter().enumerate() {
+        let [a, b, c] = t.map(|i| mesh.vertices_m[i as usize]);
+        let centroid = Point3::from((a.coords + b.coords + c.coords) / 3.0);
+        buckets.entry(key(&centroid)).or_default().push(k);
+    }
+    queries
+        .iter()
+        .map(|q| {
+            let (x, y, z) = key(q);
+            let mut best = f64::INFINITY;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        for &k in buckets.get(&(x + dx, y + dy, z + dz)).into_iter().flatten() {
+                            let [a, b, c] = mesh.triangles[k].map(|i| mesh.vertices_m[i as usize]);
+                            best = best.min((closest_on_triangle(q, &a, &b, &c) - q).norm());
+                        }
+                    }
+                }
+            }
+            best
+        })
+        .collect()
+}
+
+/// The height (bed frame z) of the mesh's highest surface above `xy` (bed frame), if any
+/// triangle covers it.
+pub fn height_above(
+    vertices_in_bed: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    xy: Point2<f64>,
+) -> Option<f64> {
+    let mut best: Option<f64> = None;
+    for t in triangles {
+        let [a, b, c] = t.map(|i| vertices_in_bed[i as usize]);
+        let det = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let u = ((xy.x - a.x) * (c.y - a.y) - (c.x - a.x) * (xy.y - a.y)) / det;
+        let v = ((b.x - a.x) * (xy.y - a.y) - (xy.x - a.x) * (b.y - a.y)) / det;
+        if u >= 0.0 && v >= 0.0 && u + v <= 1.0 {
+            let z = a.z + u * (b.z - a.z) + v * (c.z - a.z);
+            best = Some(best.map_or(z, |h: f64| h.max(z)));
+        }
+    }
+    best
+}
+
+/// The fitted model's skin height above `xy` (bed frame).
+pub fn fitted_height(
+    eval: &EvalModel,
+    fit: &Fit,
+    robot_base_from_bed: &Isometry3<f64>,
+    xy: Point2<f64>,
+) -> Option<f64> {
+    let bed_from_robot_base = robot_base_from_bed.inverse();
+    let shape: Vec<Point3<f64>> = fit
+        .shape_in_robot_base(&eval.model)
+        .unwrap()
+        .iter()
+        .map(|p| bed_from_robot_base * p)
+        .collect();
+    height_above(&shape, &eval.model.triangles, xy)
+}
+
+/// Median and 99th percentile of `samples` (sorted in place).
+pub fn median_p99(samples: &mut [f64]) -> (f64, f64) {
+    samples.sort_by(f64::total_cmp);
+    let at = |q: f64| samples[((samples.len() as f64 - 1.0) * q).round() as usize];
+    (at(0.5), at(0.99))
+}
+
+/// Where breathing is measured, bed frame xy: the chest at the xiphoid, the belly midway
+/// from the xiphoid to the navel.
+pub fn breathing_points(surface_in_bed: &BodyMesh) -> [(String, Point2<f64>); 2] {
+    let l = Landmarks::from_mesh(surface_in_bed).unwrap();
+    let belly = Point2::new(l.navel_m.x, 0.5 * (l.navel_m.y + l.xiphoid_m.y));
+    [
+        ("chest (xiphoid)".to_string(), l.xiphoid_m.xy()),
+        ("belly (above the navel)".to_string(), belly),
+    ]
+}
+
+/// Pearson correlation of the finite pairs of `a` and `b`.
+pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let pairs: Vec<(f64, f64)> = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(x, y)| (*x, *y))
+        .collect();
+    let n = pairs.len().max(1) as f64;
+    let (ma, mb) = (
+        pairs.iter().map(|p| p.0).sum::<f64>() / n,
+        pairs.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let cov: f64 = pairs.iter().map(|p| (p.0 - ma) * (p.1 - mb)).sum();
+    let va: f64 = pairs.iter().map(|p| (p.0 - ma).powi(2)).sum();
+    let vb: f64 = pairs.iter().map(|p| (p.1 - mb).powi(2)).sum();
+    cov / (va * vb).sqrt().max(1e-30)
+}

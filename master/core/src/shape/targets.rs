@@ -1,0 +1,417 @@
+//! The exam targets: each a rule on the anatomical landmarks of the mean shape, projected
+//! onto the mean mesh along a ray and frozen as a [`ModelLandmark`].
+//!
+//! Lengths scale with the body: `S` is the sternum length (notch to xiphoid), `A` the
+//! xiphoid-to-navel distance, `W` the chest half-width (mid-axillary lines at the xiphoid
+//! level). The BLUE points use Lichtenstein's hands (BLUE protocol, seed 000's reference
+//! [5]): two hands of the patient's size, the upper one's little finger along the clavicle
+//! and its fingertips at the midline, the lower one below it; a hand is taken as `0.5 S`
+//! broad and `1.1 S` long (8.5 cm and 19 cm on a 17 cm sternum). Model frame: y towards
+//! the head, x to the patient's left, z up from the bed; a rule names a point and a ray
+//! (straight down onto the front, or horizontal inwards onto a flank) and the target is
+//! the first surface the ray meets.
+//!
+//! | target | protocol | rule |
+//! |---|---|---|
+//! | `fast_ruq` | FAST | right upper quadrant (Morison's pouch): right mid-axillary line (height of the right chest side) at `xiphoid - 0.35 A`, from the right |
+//! | `fast_luq` | FAST | left upper quadrant (splenorenal): left posterior axillary line (half the left chest side's height) at `xiphoid - 0.2 A`, from the left |
+//! | `fast_subxiphoid` | FAST | pericardial: midline at `xiphoid - 0.2 A`, from above |
+//! | `fast_suprapubic` | FAST | midline at `pubis + 0.25 (navel - pubis)`, from above |
+//! | `lung_upper_blue_{left,right}` | lung | middle of the upper hand: `notch - 0.5 hand breadth`, `0.45 hand length` from the midline, from above |
+//! | `lung_lower_blue_{left,right}` | lung | middle of the lower palm: `notch - 1.5 hand breadths`, `0.7 hand length` from the midline (at most `0.85 W`), from above |
+//! | `lung_plaps_{left,right}` | lung | the lower BLUE point's level on the posterior axillary line (half the chest side's height), from the side |
+//! | `cardiac_plax` | cardiac | parasternal long axis: left parasternal, 3rd-4th intercostal space: `notch - 0.55 S`, `0.2 W` left, from above |
+//! | `cardiac_psax` | cardiac | parasternal short axis: the same window, `notch - 0.6 S`, `0.2 W` left, from above |
+//! | `cardiac_a4c` | cardiac | apical four-chamber: the apex, 5th intercostal space lateral to the mid-clavicular line: xiphoid level, `0.55 W` left, from above |
+
+use nalgebra::{Point3, Vector3};
+
+use super::landmarks::{
+    AnatomicalLandmarks, LandmarkError, ModelLandmark, OrientationPrior, Protocol,
+};
+
+/// Where a ray starts from the target's line: far enough to be outside any torso, metres.
+const OUTSIDE_M: f64 = 2.0;
+
+/// Seed 002 Table 1 (degrees): roll, pitch, yaw as (mean, sd).
+const A4C_DEG: [(f64, f64); 3] = [(-36.2, 4.8), (27.8, 5.7), (167.5, 9.4)];
+const PLAX_DEG: [(f64, f64); 3] = [(15.8, 6.2), (1.9, 4.9), (45.4, 12.1)];
+const PSAX_DEG: [(f64, f64); 3] = [(8.4, 5.2), (-3.6, 4.3), (125.7, 7.1)];
+
+/// The prior for a row of seed 002 Table 1.
+fn prior(deg: [(f64, f64); 3]) -> OrientationPrior {
+    let r = f64::to_radians;
+    OrientationPrior {
+        roll_mean_rad: r(deg[0].0),
+        roll_sd_rad: r(deg[0].1),
+        pitch_mean_rad: r(deg[1].0),
+        pitch_sd_rad: r(deg[1].1),
+        yaw_mean_rad: r(deg[2].0),
+        yaw_sd_rad: r(deg[2].1),
+    }
+}
+
+/// One target's rule: a point the ray passes through and its direction.
+struct Rule {
+    name: &'static str,
+    protocol: Protocol,
+    through_m: Point3<f64>,
+    direction: Vector3<f64>,
+    prior: Option<OrientationPrior>,
+}
+
+/// The rules for a body with these landmarks (see the module documentation).
+fn rules(a: &AnatomicalLandmarks) -> Result<Vec<Rule>, LandmarkError> {
+    if !a
+        .named()
+        .iter()
+        .all(|(_, p)| p.coords.iter().all(|c| c.is_finite()))
+    {
+        return Err(LandmarkError::Anatomy("a landmark is not finite"));
+    }
+    let notch = a.sternal_notch_m;
+    let xiphoid = a.xiphoid_m;
+    let navel = a.navel_m;
+    let pubis = a.pubic_symphysis_m;
+    if !(notch.y > xiphoid.y && xiphoid.y > navel.y && navel.y > pubis.y) {
+        return Err(LandmarkError::Anatomy(
+            "notch, xiphoid, navel and pubis must descend along y",
+        ));
+    }
+    let midline_x = (notch.x + xiphoid.x + navel.x + pubis.x) / 4.0;
+    let s = notch.y - xiphoid.y;
+    let abdomen = xiphoid.y - navel.y;
+    let half_width = (a.chest_left_m.x - a.chest_right_m.x) / 2.0;
+    if half_width <= 0.0 {
+        return Err(LandmarkError::Anatomy(
+            "chest left is not left of chest right",
+        ));
+    }
+    let hand_breadth = 0.5 * s;
+    let hand_length = 1.1 * s;
+    let down = -Vector3::z();
+    let from_left = -Vector3::x();
+    let from_right = Vector3::x();
+    let front = |name, protocol, x_from_midline: f64, y: f64, prior| Rule {
+        name,
+        protocol,
+        through_m: Point3::new(midline_x + x_from_midline, y, 0.0),
+        direction: down,
+        prior,
+    };
+    let side = |name, protocol, left: bool, y: f64, z: f64| Rule {
+        name,
+        protocol,
+        through_m: Point3::new(midline_x, y, z),
+        direction: if left { from_left } else { from_right },
+        prior: None,
+    };
+    let posterior_axillary_left_z = 0.5 * a.chest_left_m.z;
+    let posterior_axillary_right_z = 0.5 * a.chest_right_m.z;
+    let upper_blue_y = notch.y - 0.5 * hand_breadth;
+    let lower_blue_y = notch.y - 1.5 * hand_breadth;
+    let upper_blue_x = 0.45 * hand_length;
+    let lower_blue_x = (0.7 * hand_length).min(0.85 * half_width);
+    Ok(vec![
+        side(
+            "fast_ruq",
+            Protocol::Fast,
+            false,
+            xiphoid.y - 0.35 * abdomen,
+            a.chest_right_m.z,
+        ),
+        side(
+            "fast_luq",
+            Protocol::Fast,
+            true,
+            xiphoid.y - 0.2 * abdomen,
+            posterior_axillary_left_z,
+        ),
+        front(
+            "fast_subxiphoid",
+            Protocol::Fast,
+            0.0,
+            xiphoid.y - 0.2 * abdomen,
+            None,
+        ),
+        front(
+            "fast_suprapubic",
+            Protocol::Fast,
+            0.0,
+            pubis.y + 0.25 * (navel.y - pubis.y),
+            None,
+        ),
+        front(
+            "lung_upper_blue_left",
+            Protocol::Lung,
+            upper_blue_x,
+            upper_blue_y,
+            None,
+        ),
+        front(
+            "lung_upper_blue_right",
+            Protocol::Lung,
+            -upper_blue_x,
+            upper_blue_y,
+            None,
+        ),
+        front(
+            "lung_lower_blue_left",
+            Protocol::Lung,
+            lower_blue_x,
+            lower_blue_y,
+            None,
+        ),
+        front(
+            "lung_lower_blue_right",
+            Protocol::Lung,
+            -lower_blue_x,
+            lower_blue_y,
+            None,
+        ),
+        side(
+            "lung_plaps_left",
+            Protocol::Lung,
+            true,
+            lower_blue_y,
+            posterior_axillary_left_z,
+        ),
+        side(
+            "lung_plaps_right",
+            Protocol::Lung,
+            false,
+            lower_blue_y,
+            posterior_axillary_right_z,
+        ),
+        front(
+            "cardiac_plax",
+            Protocol::Cardiac,
+            0.2 * half_width,
+            notch.y - 0.55 * s,
+            Some(prior(PLAX_DEG)),
+        ),
+        front(
+            "cardiac_psax",
+            Protocol::Cardiac,
+            0.2 * half_width,
+            notch.y - 0.6 * s,
+            Some(prior(PSAX_DEG)),
+        ),
+        front(
+            "cardiac_a4c",
+            Protocol::Cardiac,
+            0.55 * half_width,
+            xiphoid.y,
+            Some(prior(A4C_DEG)),
+        ),
+    ])
+}
+
+/// Places every exam target on the mean mesh (`mean_m` with `triangles`, point `i` having
+/// original index `original_index[i]`) from the mean shape's anatomical landmarks, and
+/// freezes each as triangle + barycentric coordinates. Targets come in the order of the
+/// module documentation's table.
+pub fn place_exam_targets(
+    mean_m: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    original_index: &[u32],
+    anatomy: &AnatomicalLandmarks,
+) -> Result<Vec<ModelLandmark>, LandmarkError> {
+    if original_index.len() != mean_m.len() {
+        return Err(LandmarkError::PointCount {
+            expected: original_index.len(),
+            got: mean_m.len(),
+        });
+    }
+    let mut out = Vec::new();
+    for rule in rules(anatomy)? {
+        let origin = rule.through_m - OUTSIDE_M * rule.direction;
+        let (triangle, barycentric) = first_hit(mean_m, triangles, &origin, &rule.direction)
+            .ok_or(LandmarkError::NoSurface(rule.name))?;
+        let mut triangle_original = [0u32; 3];
+        for (o, &i) in triangle_original.iter_mut().zip(&triangle) {
+            *o = *original_index
+                .get(i as usize)
+                .ok_or(LandmarkError::NoSurface(rule.name))?;
+        }
+        out.push(ModelLandmark {
+            name: rule.name.to_owned(),
+            protocol: rule.protocol,
+            triangle_original,
+            barycentric,
+            orientation_prior: rule.prior,
+        });
+    }
+    Ok(out)
+}
+
+/// The triangle the ray `origin + t direction` (t > 0) meets first, and the hit's
+/// barycentric coordinates on it (Möller-Trumbore, both faces).
+fn first_hit(
+    points: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    origin: &Point3<f64>,
+    direction: &Vector3<f64>,
+) -> Option<([u32; 3], [f64; 3])> {
+    let mut best: Option<(f64, [u32; 3], [f64; 3])> = None;
+    for t in triangles {
+        let (Some(a), Some(b), Some(c)) = (
+            points.get(t[0] as usize),
+            points.get(t[1] as usize),
+            points.get(t[2] as usize),
+        ) else {
+            continue;
+        };
+        let e1 = b - a;
+        let e2 = c - a;
+        let p = direction.cross(&e2);
+        let det = e1.dot(&p);
+        if det.abs() < 1e-18 {
+            continue;
+        }
+        let inv = 1.0 / det;
+        let s = origin - a;
+        let u = s.dot(&p) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let q = s.cross(&e1);
+        let v = direction.dot(&q) * inv;
+        if v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        let dist = e2.dot(&q) * inv;
+        if dist > 0.0 && best.is_none_or(|(d, _, _)| dist < d) {
+            best = Some((dist, *t, [1.0 - u - v, u, v]));
+        }
+    }
+    best.map(|(_, t, w)| (t, w))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A box-like "torso": a grid top at z = 0.2 over x, y in [-0.15, 0.15] x [-0.3, 0.3]
+    /// and flat sides, enough for the rays to hit.
+    fn slab() -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
+        let mut points = Vec::new();
+        let mut triangles = Vec::new();
+        // Top and two sides as separate grids: (origin, u axis, v axis).
+        let faces = [
+            (
+                Point3::new(-0.15, -0.3, 0.2),
+                Vector3::new(0.3, 0.0, 0.0),
+                Vector3::new(0.0, 0.6, 0.0),
+            ),
+            (
+                Point3::new(0.15, -0.3, 0.0),
+                Vector3::new(0.0, 0.0, 0.2),
+                Vector3::new(0.0, 0.6, 0.0),
+            ),
+            (
+                Point3::new(-0.15, -0.3, 0.0),
+                Vector3::new(0.0, 0.6, 0.0),
+                Vector3::new(0.0, 0.0, 0.2),
+            ),
+        ];
+        let m = 10;
+        for (o, u, v) in faces {
+            let base = points.len() as u32;
+            for i in 0..=m {
+                for j in 0..=m {
+                    points.push(o + u * (i as f64 / m as f64) + v * (j as f64 / m as f64));
+                }
+            }
+            for i in 0..m {
+                for j in 0..m {
+                    let k = base + (i * (m + 1) + j) as u32;
+                    let r = (m + 1) as u32;
+                    triangles.push([k, k + r, k + r + 1]);
+                    triangles.push([k, k + r + 1, k + 1]);
+                }
+            }
+        }
+        (points, triangles)
+    }
+
+    fn anatomy() -> AnatomicalLandmarks {
+        let p = Point3::new;
+        AnatomicalLandmarks {
+            sternal_notch_m: p(0.0, 0.28, 0.15),
+            xiphoid_m: p(0.0, 0.1, 0.2),
+            navel_m: p(0.0, -0.1, 0.2),
+            pubic_symphysis_m: p(0.0, -0.25, 0.15),
+            shoulder_left_m: p(0.18, 0.3, 0.1),
+            shoulder_right_m: p(-0.18, 0.3, 0.1),
+            chest_left_m: p(0.15, 0.1, 0.1),
+            chest_right_m: p(-0.15, 0.1, 0.1),
+            waist_left_m: p(0.14, -0.1, 0.1),
+            waist_right_m: p(-0.14, -0.1, 0.1),
+            hip_left_m: p(0.16, -0.25, 0.08),
+            hip_right_m: p(-0.16, -0.25, 0.08),
+        }
+    }
+
+    #[test]
+    fn targets_land_where_their_rules_say() {
+        let (points, triangles) = slab();
+        let original: Vec<u32> = (0..points.len() as u32).map(|i| i + 1000).collect();
+        let targets = place_exam_targets(&points, &triangles, &original, &anatomy()).unwrap();
+        assert_eq!(targets.len(), 13);
+        let find = |n: &str| {
+            let t = targets.iter().find(|t| t.name == n).unwrap();
+            t.position_on_model(&original, &points).unwrap()
+        };
+        let ruq = find("fast_ruq");
+        assert!(
+            (ruq - Point3::new(-0.15, 0.1 - 0.35 * 0.2, 0.1)).norm() < 1e-9,
+            "{ruq}"
+        );
+        let luq = find("fast_luq");
+        assert!(
+            (luq - Point3::new(0.15, 0.1 - 0.2 * 0.2, 0.05)).norm() < 1e-9,
+            "{luq}"
+        );
+        let sub = find("fast_subxiphoid");
+        assert!((sub - Point3::new(0.0, 0.06, 0.2)).norm() < 1e-9, "{sub}");
+        let a4c = find("cardiac_a4c");
+        assert!(a4c.x > 0.05 && (a4c.z - 0.2).abs() < 1e-9);
+        let upper = find("lung_upper_blue_left");
+        let lower = find("lung_lower_blue_left");
+        assert!(lower.y < upper.y && lower.x > upper.x);
+        assert!((find("lung_upper_blue_right").x + upper.x).abs() < 1e-9);
+        for t in &targets {
+            let w = t.barycentric;
+            assert!(w.iter().all(|&c| (-1e-12..=1.0 + 1e-12).contains(&c)));
+            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            assert_eq!(
+                t.orientation_prior.is_some(),
+                t.protocol == Protocol::Cardiac
+            );
+        }
+        let prior = targets
+            .iter()
+            .find(|t| t.name == "cardiac_a4c")
+            .unwrap()
+            .orientation_prior
+            .unwrap();
+        assert!((prior.yaw_mean_rad.to_degrees() - 167.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn refuses_degenerate_anatomy_and_missing_surface() {
+        let (points, triangles) = slab();
+        let original: Vec<u32> = (0..points.len() as u32).collect();
+        let mut bad = anatomy();
+        bad.xiphoid_m.y = 0.5;
+        assert!(matches!(
+            place_exam_targets(&points, &triangles, &original, &bad),
+            Err(LandmarkError::Anatomy(_))
+        ));
+        assert!(matches!(
+            place_exam_targets(&points, &triangles[..10], &original, &anatomy()),
+            Err(LandmarkError::NoSurface(_))
+        ));
+    }
+}
