@@ -78,6 +78,27 @@ pub struct RunArgs {
     /// Loopback: no zenoh data plane and no point-cloud stream.
     #[arg(long, conflicts_with = "zenoh_listen")]
     pub no_cloud: bool,
+    /// Loopback: run a whole exam of this protocol (fit the torso model to the stream,
+    /// plan, auto-approve, land and hold at each target) and write `--report`.
+    #[arg(long, value_name = "PROTOCOL", value_parser = ["fast", "lung", "cardiac"],
+          requires = "loopback", conflicts_with = "no_cloud")]
+    pub protocol: Option<String>,
+    /// Loopback: the simulated patient, an OBJ mesh in metres in the supine bed frame
+    /// [default: an average adult synthesised from MakeHuman].
+    #[arg(long, value_name = "FILE", requires = "loopback")]
+    pub patient: Option<PathBuf>,
+    /// Loopback: the simulated patient does not breathe.
+    #[arg(long, requires = "loopback")]
+    pub no_breathing: bool,
+    /// Loopback: seed of the simulated cameras' noise [default: 7].
+    #[arg(long, value_name = "N", requires = "loopback")]
+    pub seed: Option<u64>,
+    /// The exam's JSON report (with `--protocol`).
+    #[arg(long, value_name = "FILE", requires = "protocol")]
+    pub report: Option<PathBuf>,
+    /// Write the final fitted torso mesh here (OBJ, bed frame, metres; with `--protocol`).
+    #[arg(long, value_name = "FILE", requires = "protocol")]
+    pub export_model: Option<PathBuf>,
 }
 
 /// Tools.
@@ -92,6 +113,12 @@ pub enum Tool {
     Stream(StreamArgs),
     /// Show an ambulance's camera co-registration (poses, marker residuals), or redo it.
     Registration(RegistrationArgs),
+    /// Build, inspect or draw the torso shape model (docs/shape-model.md).
+    Model {
+        /// What to do.
+        #[command(subcommand)]
+        what: crate::model_cmd::ModelCommand,
+    },
     /// Measure the system on this machine.
     Bench {
         /// What to measure.
@@ -228,6 +255,10 @@ pub enum Target {
     Loopback {
         /// The zenoh endpoint of its data plane.
         zenoh_listen: Option<String>,
+        /// The simulated patient, breathing and arm.
+        world: teleecho_slave::sim::WorldOptions,
+        /// The simulated cameras' stream settings.
+        cloud: teleecho_slave::sim_cameras::CloudOptions,
     },
     /// A remote ambulance.
     Remote(ConsoleOptions),
@@ -245,6 +276,19 @@ pub struct Resolved {
     pub seconds: Option<u64>,
     /// Operator name for approvals.
     pub operator: String,
+    /// The headless exam to run, if `--protocol` was given.
+    pub exam: Option<ExamRequest>,
+}
+
+/// A headless exam asked for on the command line.
+#[derive(Debug, Clone)]
+pub struct ExamRequest {
+    /// The protocol.
+    pub protocol: teleecho_master_core::shape::Protocol,
+    /// Where the JSON report goes.
+    pub report: Option<PathBuf>,
+    /// Where the fitted torso goes.
+    pub export_model: Option<PathBuf>,
 }
 
 impl RunArgs {
@@ -292,12 +336,25 @@ impl RunArgs {
             .unwrap_or_else(|| "operator".into());
         let connect = self.connect.or(file.connect);
         let target = if self.loopback {
+            let mut world = teleecho_slave::sim::WorldOptions::default();
+            if let Some(path) = &self.patient {
+                world.patient = teleecho_slave::sim::PatientSource::Obj(path.clone());
+            }
+            if self.no_breathing {
+                world.breathing = teleecho_slave::sim::Breathing::off();
+            }
+            let mut cloud = teleecho_slave::sim_cameras::CloudOptions::default();
+            if let Some(seed) = self.seed {
+                cloud.seed = seed;
+            }
             Target::Loopback {
                 zenoh_listen: (!self.no_cloud).then(|| {
                     self.zenoh_listen
                         .clone()
                         .unwrap_or_else(|| crate::loopback::LOOPBACK_ZENOH_LISTEN.into())
                 }),
+                world,
+                cloud,
             }
         } else if let Some(remote) = connect {
             let certs = self.certs.or(file.certs).context(
@@ -331,12 +388,26 @@ impl RunArgs {
             (Target::Loopback { .. }, None) => Some(5),
             (Target::Remote(_), None) => None,
         };
+        let exam = match self.protocol.as_deref() {
+            None => None,
+            Some(name) => Some(ExamRequest {
+                protocol: match name {
+                    "fast" => teleecho_master_core::shape::Protocol::Fast,
+                    "lung" => teleecho_master_core::shape::Protocol::Lung,
+                    "cardiac" => teleecho_master_core::shape::Protocol::Cardiac,
+                    other => bail!("unknown protocol {other:?} (fast, lung or cardiac)"),
+                },
+                report: self.report.clone(),
+                export_model: self.export_model.clone(),
+            }),
+        };
         Ok(Resolved {
             target,
             session,
             link,
             seconds,
             operator,
+            exam,
         })
     }
 }

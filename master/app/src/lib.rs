@@ -6,8 +6,10 @@
 pub mod bench;
 pub mod cli;
 pub mod console;
+pub mod exam;
 pub mod headless;
 pub mod loopback;
+pub mod model_cmd;
 pub mod stream;
 
 pub use console::{Console, ConsoleError, ConsoleOptions};

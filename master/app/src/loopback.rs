@@ -54,12 +54,33 @@ pub async fn start_with_stream(
     link: LinkSettings,
     zenoh_listen: Option<String>,
 ) -> anyhow::Result<Loopback> {
+    start_simulated(
+        slave,
+        session,
+        link,
+        zenoh_listen,
+        WorldOptions::default(),
+        CloudOptions::default(),
+    )
+    .await
+}
+
+/// [`start_with_stream`] with a chosen simulated world (patient, breathing) and camera
+/// settings (noise seed, voxel size): what the headless exam runs.
+pub async fn start_simulated(
+    slave: SlaveConfig,
+    session: MasterConfig,
+    link: LinkSettings,
+    zenoh_listen: Option<String>,
+    world: WorldOptions,
+    cloud_options: CloudOptions,
+) -> anyhow::Result<Loopback> {
     let data_plane = zenoh_listen.map(|endpoint| {
         let mut options = DataPlaneOptions::new(LOOPBACK_FLEET, LOOPBACK_AMBULANCE);
         options.listen.push(endpoint);
         options
     });
-    let cloud = data_plane.as_ref().map(|_| CloudOptions::default());
+    let cloud = data_plane.as_ref().map(|_| cloud_options);
     let ca = CertificateAuthority::generate("loopback", 1)?;
     let ambulance = ca.issue(&IdentityRequest::valid_for_days(
         Role::Ambulance,
@@ -81,7 +102,7 @@ pub async fn start_with_stream(
         },
         link,
         controller: Default::default(),
-        world: WorldOptions::default(),
+        world: world.clone(),
         data_plane,
         cloud,
     })
@@ -99,7 +120,7 @@ pub async fn start_with_stream(
         agent,
         console,
         ca,
-        world: WorldOptions::default(),
+        world,
     })
 }
 
@@ -139,42 +160,13 @@ pub async fn demo_exam(
         crate::ConsoleError::ProtocolViolation(format!("cannot plan the loopback landing: {e}"))
     })?;
     let plan_id = plan.plan_id;
-    let hash = console.act(|session, _| session.propose(plan))?;
-    let _ = writeln!(out, "{plan_id} proposed, hash {hash}");
-    console
-        .wait_for(
-            "the ambulance to hold the plan",
-            STEP,
-            |event| match event {
-                MasterEvent::AwaitingApproval { plan_id: id, .. } if id == plan_id => Some(Ok(())),
-                MasterEvent::Nacked { reason, .. } => Some(Err(reason)),
-                _ => None,
-            },
-        )
+    let hash = propose_and_approve(console, plan, operator, out)
         .await?
-        .map_err(|reason| {
-            crate::ConsoleError::ProtocolViolation(format!("plan refused: {reason}"))
-        })?;
-    let _ = writeln!(out, "{plan_id} held by the ambulance, awaiting approval");
-    let seq = console.act(|session, now| session.approve(now, plan_id, operator))?;
-    let _ = writeln!(
-        out,
-        "{plan_id} approved by {operator} (auto-approved: headless loopback)"
-    );
-    console
-        .wait_for("the approval's answer", STEP, |event| match event {
-            MasterEvent::Acked { seq: s, .. } if s == seq => Some(Ok(())),
-            MasterEvent::Nacked { seq: s, reason, .. } if s == seq => Some(Err(reason)),
-            _ => None,
-        })
-        .await?
-        .map_err(|reason| {
-            crate::ConsoleError::ProtocolViolation(format!("approval refused: {reason}"))
-        })?;
-    let _ = writeln!(out, "{plan_id} accepted for execution by the ambulance");
+        .map_err(crate::ConsoleError::ProtocolViolation)?;
     // The robot loop stopping a landing is an outcome of the exam, not a broken session:
     // report it and carry on.
-    if let Some(fault) = follow_landing(console, out).await? {
+    let outcome = follow_landing(console, Duration::from_secs(3), out).await?;
+    if let Some(fault) = outcome.fault {
         let _ = writeln!(
             out,
             "{plan_id} stopped by the ambulance ({:?}): {}",
@@ -188,7 +180,57 @@ pub async fn demo_exam(
     })
 }
 
-/// The landing the loopback exam asks for, planned on the simulated patient the loopback
+/// Proposes `plan`, waits until the ambulance holds it, approves it as `operator` (the
+/// automatic approval of a headless loopback run, said so in `out`) and waits for the
+/// ambulance to accept it for execution. Returns the plan's hash, or the ambulance's
+/// reason for refusing the plan or the approval (`Ok(Err(reason))`).
+pub(crate) async fn propose_and_approve(
+    console: &mut crate::Console,
+    plan: teleecho_protocol::Plan,
+    operator: &str,
+    out: &mut impl std::io::Write,
+) -> Result<Result<teleecho_protocol::PlanHash, String>, crate::ConsoleError> {
+    use teleecho_master_core::MasterEvent;
+
+    const STEP: Duration = Duration::from_secs(5);
+    let plan_id = plan.plan_id;
+    let hash = console.act(|session, _| session.propose(plan))?;
+    let _ = writeln!(out, "{plan_id} proposed, hash {hash}");
+    let held = console
+        .wait_for(
+            "the ambulance to hold the plan",
+            STEP,
+            |event| match event {
+                MasterEvent::AwaitingApproval { plan_id: id, .. } if id == plan_id => Some(Ok(())),
+                MasterEvent::Nacked { reason, .. } => Some(Err(reason)),
+                _ => None,
+            },
+        )
+        .await?;
+    if let Err(reason) = held {
+        return Ok(Err(format!("plan refused: {reason}")));
+    }
+    let _ = writeln!(out, "{plan_id} held by the ambulance, awaiting approval");
+    let seq = console.act(|session, now| session.approve(now, plan_id, operator))?;
+    let _ = writeln!(
+        out,
+        "{plan_id} approved by {operator} (auto-approved: headless loopback)"
+    );
+    let accepted = console
+        .wait_for("the approval's answer", STEP, |event| match event {
+            MasterEvent::Acked { seq: s, .. } if s == seq => Some(Ok(())),
+            MasterEvent::Nacked { seq: s, reason, .. } if s == seq => Some(Err(reason)),
+            _ => None,
+        })
+        .await?;
+    if let Err(reason) = accepted {
+        return Ok(Err(format!("approval refused: {reason}")));
+    }
+    let _ = writeln!(out, "{plan_id} accepted for execution by the ambulance");
+    Ok(Ok(hash))
+}
+
+/// The landing plan the loopback exam asks for, planned on the simulated patient the loopback
 /// ambulance runs (the same options, so the same body).
 fn plan_landing(
     world: &WorldOptions,
@@ -228,17 +270,29 @@ fn plan_landing(
     Ok(plan)
 }
 
-/// Follows the approved landing: the modes the ambulance reports, the force it settles at,
-/// then a retraction. Returns the fault if the robot loop stopped it.
-async fn follow_landing(
+/// How an approved landing went.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct LandingOutcome {
+    /// The probe reached the skin (the ambulance reported contact).
+    pub contact: bool,
+    /// Axial force samples during the hold, newtons.
+    pub forces_n: Vec<f64>,
+    /// The fault that stopped the landing, if the robot loop stopped it.
+    pub fault: Option<teleecho_protocol::Fault>,
+}
+
+/// Follows an approved landing: the modes the ambulance reports, the force over `hold`
+/// of contact, then a retraction to the entry pose.
+pub(crate) async fn follow_landing(
     console: &mut crate::Console,
+    hold: Duration,
     out: &mut impl std::io::Write,
-) -> Result<Option<teleecho_protocol::Fault>, crate::ConsoleError> {
+) -> Result<LandingOutcome, crate::ConsoleError> {
     use teleecho_master_core::MasterEvent;
     use teleecho_protocol::{CommandBody, ModeRequest, RequestedMode, RobotMode};
 
     const LANDING: Duration = Duration::from_secs(40);
-    const HOLD: Duration = Duration::from_secs(3);
+    let mut outcome = LandingOutcome::default();
     let mode_is = |wanted: RobotMode| {
         move |event: MasterEvent| match event {
             MasterEvent::Status(status) if status.mode == wanted => Some(Ok(())),
@@ -254,12 +308,12 @@ async fn follow_landing(
         )
         .await?
     {
-        return Ok(Some(fault));
+        outcome.fault = Some(fault);
+        return Ok(outcome);
     }
+    outcome.contact = true;
     let _ = writeln!(out, "in contact; regulating the force");
-    // Median of the axial force the ambulance reports over a few seconds of contact.
-    let mut forces = Vec::new();
-    let until = teleecho_link::clock::now() + HOLD;
+    let until = teleecho_link::clock::now() + hold;
     while teleecho_link::clock::now() < until {
         let remaining = until.saturating_duration_since(teleecho_link::clock::now());
         match console
@@ -269,17 +323,18 @@ async fn follow_landing(
             })
             .await
         {
-            Ok(force_n) => forces.push(force_n),
+            Ok(force_n) => outcome.forces_n.push(force_n),
             Err(crate::ConsoleError::Timeout { .. }) => break,
             Err(e) => return Err(e),
         }
     }
-    forces.sort_by(f64::total_cmp);
-    if let Some(median) = forces.get(forces.len() / 2) {
+    let mut sorted = outcome.forces_n.clone();
+    sorted.sort_by(f64::total_cmp);
+    if let Some(median) = sorted.get(sorted.len() / 2) {
         let _ = writeln!(
             out,
             "contact force {median:.2} N (median of {} samples, setpoint 5 N)",
-            forces.len()
+            sorted.len()
         );
     }
     console.act(|session, _| {
@@ -291,8 +346,9 @@ async fn follow_landing(
         .wait_for("the probe to retract", LANDING, mode_is(RobotMode::Holding))
         .await?
     {
-        return Ok(Some(fault));
+        outcome.fault = Some(fault);
+        return Ok(outcome);
     }
     let _ = writeln!(out, "retracted to the entry pose; holding");
-    Ok(None)
+    Ok(outcome)
 }

@@ -15,7 +15,7 @@ use teleecho_link::FleetFiles;
 use teleecho_master::cli::{
     BenchTarget, CertsArgs, MasterArgs, RegistrationArgs, StreamArgs, Target, Tool, ZenohArgs,
 };
-use teleecho_master::{Console, bench, headless, loopback, stream};
+use teleecho_master::{Console, bench, exam, headless, loopback, stream};
 use teleecho_slave_core::SlaveConfig;
 
 #[tokio::main]
@@ -33,6 +33,10 @@ async fn main() -> ExitCode {
         Some(Tool::Ambulances(zenoh)) => ambulances(&zenoh).await,
         Some(Tool::Stream(stream_args)) => stream(&stream_args).await,
         Some(Tool::Registration(registration_args)) => registration(&registration_args).await,
+        Some(Tool::Model { what }) => {
+            teleecho_master::model_cmd::run(&what, &mut std::io::stdout())
+                .map(|()| ExitCode::SUCCESS)
+        }
         Some(Tool::Bench {
             what: BenchTarget::Link { iterations },
         }) => bench::link(iterations, &mut std::io::stdout())
@@ -199,14 +203,29 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     let resolved = args.resolve()?;
     let mut out = std::io::stdout();
     let (options, agent, watcher) = match resolved.target {
-        Target::Loopback { zenoh_listen } => {
-            let lb = loopback::start_with_stream(
+        Target::Loopback {
+            zenoh_listen,
+            world,
+            cloud,
+        } => {
+            let lb = loopback::start_simulated(
                 SlaveConfig::default(),
                 resolved.session,
                 resolved.link,
                 zenoh_listen.clone(),
+                world,
+                cloud,
             )
             .await?;
+            if let (Some(request), Some(endpoint)) = (&resolved.exam, &zenoh_listen) {
+                writeln!(
+                    out,
+                    "loopback: simulated ambulance on {}, point clouds on zenoh at {endpoint}",
+                    lb.agent.local_addr()
+                )?;
+                return exam::run_loopback(lb, request, endpoint, &resolved.operator, &mut out)
+                    .await;
+            }
             writeln!(
                 out,
                 "loopback: simulated ambulance on {}",

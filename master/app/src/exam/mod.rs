@@ -1,0 +1,525 @@
+//! The headless loopback exam (issue 5's main job until the GUI lands): a simulated
+//! ambulance in this process streams its point cloud; the console fits the torso model to
+//! it, follows it with the tracker, and for every target of the chosen protocol computes
+//! the landing pose on the live surface, plans a clear circular arc to it, proposes the
+//! plan, approves it automatically (headless only, and recorded as such), follows the
+//! landing and the contact, retracts, and goes on. The report (`report.rs`) compares each
+//! landing with the simulator's ground truth (`truth.rs`).
+
+mod reach;
+pub mod report;
+mod truth;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Context, anyhow, bail};
+use nalgebra::{Isometry3, Point3, Vector3};
+use teleecho_link::clock;
+use teleecho_master_core::MasterEvent;
+use teleecho_master_core::fit::{Fit, FitOptions, Tracker};
+use teleecho_master_core::plan::{
+    BodyFrame, EulerPrior, LandingConfig, ObstacleSet, PlanRefusal, PlannerConfig,
+    ProbeOrientation, SurfaceCloud, isometry_from_pose, landing_pose, min_plan_clearance_m,
+    plan_landing,
+};
+use teleecho_master_core::shape::{ModelLandmark, Protocol, TorsoModel};
+use teleecho_protocol::{PlanId, RobotState};
+use teleecho_slave::sim::World;
+
+use crate::Console;
+use crate::loopback::{follow_landing, propose_and_approve};
+use crate::stream::{CloudSubscriber, ReceivedCloud};
+use report::{ExamReport, FitReport, StreamSummary, TargetReport, quantile};
+use truth::Truth;
+
+/// Frames the tracker follows before the first plan, so the fit has settled.
+const SETTLE_FRAMES: usize = 15;
+/// Tracker updates between two targets (the fit follows the breath meanwhile).
+const FRAMES_PER_TARGET: usize = 10;
+/// How long to wait for one cloud frame.
+const FRAME_TIMEOUT: Duration = Duration::from_secs(5);
+/// In-plane probe rotations tried, nearest the protocol's first (degrees).
+const IN_PLANE_TRIES_DEG: [f64; 11] = [
+    0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 60.0, -60.0, 90.0, -90.0,
+];
+/// Cloud points within this distance of the probe's axis segment are the probe and the
+/// arm's wrist, not the patient (the console's self-filter for obstacles), metres.
+const SELF_FILTER_RADIUS_M: f64 = 0.07;
+/// How far back along the probe axis the self-filter reaches, metres.
+const SELF_FILTER_LENGTH_M: f64 = 0.45;
+
+/// What the exam runs.
+#[derive(Debug, Clone)]
+pub struct ExamOptions {
+    /// The protocol whose targets to visit.
+    pub protocol: Protocol,
+    /// The operator recorded in approvals.
+    pub operator: String,
+    /// How long to hold contact at each target.
+    pub hold: Duration,
+    /// Where to write the final fitted torso mesh (OBJ, bed frame), if anywhere.
+    pub export_model: Option<PathBuf>,
+}
+
+/// Runs the exam on a connected loopback console whose simulated ambulance is `world`.
+pub async fn run(
+    console: &mut Console,
+    subscriber: &mut CloudSubscriber,
+    world: &World,
+    model: &TorsoModel,
+    options: &ExamOptions,
+    out: &mut impl std::io::Write,
+) -> anyhow::Result<ExamReport> {
+    let robot_base_from_bed = world.robot.bed_from_robot_base().inverse();
+    let truth = Truth::new(&world.patient, &robot_base_from_bed);
+    let shape = Arc::new(model.model.clone());
+    let mut tracker = Tracker::new(Arc::clone(&shape), FitOptions::default())?;
+    let mut timings_ms = Vec::new();
+    let mut acquire_ms = None;
+
+    let mut fit_frame = |tracker: &mut Tracker, frame: &ReceivedCloud| -> anyhow::Result<Fit> {
+        let t = clock::now();
+        let fit = tracker.update(&frame.cloud.points_m)?.clone();
+        let ms = (clock::now() - t).as_secs_f64() * 1e3;
+        if acquire_ms.is_none() {
+            acquire_ms = Some(ms);
+        } else {
+            timings_ms.push(ms);
+        }
+        Ok(fit)
+    };
+
+    let mut latest = None;
+    let mut fit = None;
+    for _ in 0..SETTLE_FRAMES {
+        let frame = next_frame(console, subscriber).await?;
+        fit = Some(fit_frame(&mut tracker, &frame)?);
+        latest = Some(frame);
+    }
+    let (mut fit, mut frame) = (fit.context("no fit")?, latest.context("no cloud frame")?);
+    writeln!(
+        out,
+        "fit: {} modes, residual {:.2} mm, inliers {:.0} %, {}",
+        shape.n_modes(),
+        fit.quality.rms_m * 1e3,
+        fit.quality.inlier_share * 100.0,
+        if fit.quality.trustworthy {
+            "trustworthy".to_string()
+        } else {
+            format!("NOT trustworthy ({:?})", fit.quality.reason)
+        }
+    )?;
+
+    let targets: Vec<&ModelLandmark> = model
+        .landmarks
+        .iter()
+        .filter(|l| l.protocol == options.protocol)
+        .collect();
+    if targets.is_empty() {
+        bail!("the model has no {} targets", options.protocol.as_str());
+    }
+    let mut reports = Vec::new();
+    for (index, landmark) in targets.iter().enumerate() {
+        for _ in 0..FRAMES_PER_TARGET {
+            let next = next_frame(console, subscriber).await?;
+            fit = fit_frame(&mut tracker, &next)?;
+            frame = next;
+        }
+        let plan_id = PlanId(index as u64 + 1);
+        let report = visit(
+            console,
+            world,
+            model,
+            &fit,
+            &frame,
+            landmark,
+            plan_id,
+            truth.as_ref(),
+            options,
+            out,
+        )
+        .await?;
+        reports.push(report);
+    }
+
+    let fitted = fit.shape_in_robot_base(&shape)?;
+    if let Some(path) = &options.export_model {
+        let bed_from_robot_base = world.robot.bed_from_robot_base();
+        let in_bed: Vec<Point3<f64>> = fitted.iter().map(|p| bed_from_robot_base * p).collect();
+        std::fs::write(path, obj_text(&in_bed, &shape.triangles))
+            .with_context(|| format!("writing {}", path.display()))?;
+        writeln!(out, "fitted torso written to {}", path.display())?;
+    }
+    let stream = subscriber.report();
+    Ok(ExamReport {
+        protocol: options.protocol.as_str().into(),
+        auto_approved: true,
+        targets: reports,
+        fit: FitReport {
+            rms_mm: fit.quality.rms_m * 1e3,
+            true_rms_mm: truth
+                .as_ref()
+                .map(|t| anterior_rms_m(&fitted, &shape.triangles, t) * 1e3),
+            modes: shape.n_modes(),
+            inlier_share: fit.quality.inlier_share,
+            trustworthy: fit.quality.trustworthy,
+            updates: timings_ms.len() + 1,
+            update_ms_p50: quantile(&timings_ms, 0.5),
+            update_ms_p99: quantile(&timings_ms, 0.99),
+            acquire_ms: acquire_ms.unwrap_or(0.0),
+        },
+        stream: StreamSummary {
+            frames: stream.frames,
+            rate_hz: stream.rate_hz,
+            latency_ms_p50: stream.latency_ms_p50,
+            latency_ms_p99: stream.latency_ms_p99,
+            mbit_per_s: stream.mbit_per_s,
+            points_per_frame: stream.points_per_frame,
+        },
+        ground_truth: match (&truth, world.patient.breathing().period_s().is_finite()) {
+            (None, _) => "none: the patient mesh is not of MakeHuman topology".into(),
+            (Some(_), true) => "the simulated body, mean over one breath".into(),
+            (Some(_), false) => "the simulated body".into(),
+        },
+    })
+}
+
+/// Plans, approves and follows one target.
+#[allow(clippy::too_many_arguments)]
+async fn visit(
+    console: &mut Console,
+    world: &World,
+    model: &TorsoModel,
+    fit: &Fit,
+    frame: &ReceivedCloud,
+    landmark: &ModelLandmark,
+    plan_id: PlanId,
+    truth: Option<&Truth>,
+    options: &ExamOptions,
+    out: &mut impl std::io::Write,
+) -> anyhow::Result<TargetReport> {
+    let mut report = TargetReport {
+        name: landmark.name.clone(),
+        reached: false,
+        position_error_mm: None,
+        axis_error_deg: None,
+        max_force_n: None,
+        median_force_n: None,
+        plan_clearance_mm: None,
+        true_clearance_mm: None,
+        plan_hash: None,
+        problem: None,
+    };
+    let shape = &model.model;
+    let fitted = fit.shape_in_robot_base(shape)?;
+    let resolved = landmark
+        .resolve(&model.original_index)
+        .map_err(|e| anyhow!("landmark {}: {e}", landmark.name))?;
+    let target = resolved
+        .position(&fitted)
+        .context("the landmark is not finite on the fitted shape")?;
+    let outward = resolved.triangle_normal(&fitted).unwrap_or_else(Vector3::z);
+    let state = robot_state(console).await?;
+    let start = isometry_from_pose(&state.robot_base_from_probe_tip);
+    let cloud_points = patient_points(&frame.cloud.points_m, &start);
+    let body = BodyFrame::from_axes(
+        &(fit.robot_base_from_model.rotation * Vector3::x()),
+        &(fit.robot_base_from_model.rotation * Vector3::y()),
+    )
+    .context("the fitted model's axes are degenerate")?;
+    let limits = teleecho_slave_core::robot::ControllerConfig::default().limits;
+    let arm = teleecho_slave_core::robot::kinematics::Arm {
+        joint_margin_rad: limits.joint_margin_rad,
+        ..*world.robot.arm()
+    };
+    let config = PlannerConfig::default();
+    let label = format!("{} {}", options.protocol.as_str(), landmark.name);
+    let job = {
+        let (landmark, triangles, fitted, config) = (
+            (*landmark).clone(),
+            shape.triangles.clone(),
+            fitted.clone(),
+            config.clone(),
+        );
+        move || {
+            let surface = SurfaceCloud::new(&cloud_points, 0.02);
+            let obstacles = ObstacleSet::new(&fitted, &triangles, &cloud_points, 0.005, 0.02);
+            let mut planned = Err(PlanRefusal::InvalidInput("no in-plane rotation tried"));
+            for degrees in IN_PLANE_TRIES_DEG {
+                let orientation = orientation_for(&landmark, degrees.to_radians());
+                let landing = match landing_pose(
+                    &surface,
+                    &target,
+                    &outward,
+                    &body,
+                    &orientation,
+                    &LandingConfig::default(),
+                ) {
+                    Ok(landing) => landing,
+                    Err(refusal) => return Err(refusal),
+                };
+                let mut reach = reach::IkReach::new(arm, state.joint_positions_rad);
+                planned = plan_landing(
+                    plan_id, &label, &start, &landing, &obstacles, &mut reach, &config,
+                );
+                if !matches!(planned, Err(PlanRefusal::Unreachable { .. })) {
+                    break;
+                }
+            }
+            planned
+        }
+    };
+    // Planning takes up to a second: off the async task, with the session driven meanwhile.
+    let planned = drive(console, tokio::task::spawn_blocking(job)).await??;
+    let planned = match planned {
+        Ok(planned) => planned,
+        Err(refusal) => {
+            writeln!(out, "{}: plan refused: {refusal}", landmark.name)?;
+            report.problem = Some(format!("plan refused: {refusal}"));
+            return Ok(report);
+        }
+    };
+    let goal = isometry_from_pose(&planned.plan.robot_base_from_goal);
+    report.plan_clearance_mm = Some(planned.summary.min_clearance_m * 1e3);
+    report.plan_hash = Some(planned.summary.hash.to_string());
+    if let Some(truth) = truth {
+        if let Some((point, outward_true)) = truth.landmark(landmark) {
+            report.position_error_mm = Some((goal.translation.vector - point.coords).norm() * 1e3);
+            let axis = goal.rotation * Vector3::z();
+            report.axis_error_deg = Some(axis.angle(&-outward_true).to_degrees());
+        }
+        let (meshes, triangles) = truth.meshes();
+        let (meshes, triangles, plan, probe) = (
+            meshes.to_vec(),
+            triangles.to_vec(),
+            planned.plan.clone(),
+            config.probe.clone(),
+        );
+        let clearance = move || {
+            meshes
+                .iter()
+                .map(|mesh| {
+                    let surface = ObstacleSet::from_mesh(mesh, &triangles);
+                    min_plan_clearance_m(&plan, &surface, &probe, 0.005, 0.1)
+                })
+                .reduce(f64::min)
+        };
+        report.true_clearance_mm = drive(console, tokio::task::spawn_blocking(clearance))
+            .await??
+            .map(|m| m * 1e3);
+    }
+    writeln!(
+        out,
+        "{}: plan {} ({} waypoints, {:.2} s, clearance {:.1} mm)",
+        landmark.name,
+        plan_id,
+        planned.summary.waypoints,
+        planned.summary.duration_s,
+        planned.summary.min_clearance_m * 1e3
+    )?;
+    if let Err(reason) = propose_and_approve(console, planned.plan, &options.operator, out).await? {
+        writeln!(out, "{}: {reason}", landmark.name)?;
+        report.problem = Some(reason);
+        return Ok(report);
+    }
+    let outcome = follow_landing(console, options.hold, out).await?;
+    report.reached = outcome.contact && outcome.fault.is_none();
+    report.max_force_n = outcome.forces_n.iter().copied().reduce(f64::max);
+    report.median_force_n =
+        (!outcome.forces_n.is_empty()).then(|| quantile(&outcome.forces_n, 0.5));
+    if let Some(fault) = outcome.fault {
+        writeln!(
+            out,
+            "{}: stopped by the ambulance ({:?}): {}",
+            landmark.name, fault.code, fault.detail
+        )?;
+        report.problem = Some(format!("{:?}: {}", fault.code, fault.detail));
+    }
+    Ok(report)
+}
+
+/// The probe orientation at a target: a cardiac window's seed 002 prior (its yaw; the
+/// axis stays on the normal), else the protocol default across the body; turned by
+/// `extra_rad` about the axis when the arm cannot reach the first choice.
+fn orientation_for(landmark: &ModelLandmark, extra_rad: f64) -> ProbeOrientation {
+    match landmark.orientation_prior {
+        Some(prior) => ProbeOrientation::Prior {
+            prior: EulerPrior {
+                roll_rad: prior.roll_mean_rad,
+                pitch_rad: prior.pitch_mean_rad,
+                yaw_rad: prior.yaw_mean_rad + extra_rad,
+            },
+            tilt: false,
+        },
+        None => ProbeOrientation::Across {
+            in_plane_rad: extra_rad,
+        },
+    }
+}
+
+/// The cloud without the probe and the wrist (points near the probe's axis segment), and
+/// without non-finite points.
+fn patient_points(
+    points_m: &[[f32; 3]],
+    robot_base_from_probe_tip: &Isometry3<f64>,
+) -> Vec<Point3<f64>> {
+    let tip = Point3::from(robot_base_from_probe_tip.translation.vector);
+    let back = -(robot_base_from_probe_tip.rotation * Vector3::z());
+    points_m
+        .iter()
+        .map(|p| Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
+        .filter(|p| p.coords.iter().all(|c| c.is_finite()))
+        .filter(|p| {
+            let along = (p - tip).dot(&back).clamp(0.0, SELF_FILTER_LENGTH_M);
+            ((tip + back * along) - p).norm() > SELF_FILTER_RADIUS_M
+        })
+        .collect()
+}
+
+/// The newest cloud frame, or an error after [`FRAME_TIMEOUT`].
+async fn next_frame(
+    console: &mut Console,
+    subscriber: &mut CloudSubscriber,
+) -> anyhow::Result<ReceivedCloud> {
+    drive(console, subscriber.next(FRAME_TIMEOUT))
+        .await??
+        .with_context(|| format!("no point-cloud frame within {FRAME_TIMEOUT:?}"))
+}
+
+/// Awaits `work` while driving the control session (heartbeats, timeouts), so waiting
+/// for the stream or a plan never looks like a lost console to the ambulance. Session
+/// events that arrive meanwhile are not needed here: faults are logged, the rest dropped.
+async fn drive<T>(
+    console: &mut Console,
+    work: impl std::future::Future<Output = T>,
+) -> anyhow::Result<T> {
+    tokio::pin!(work);
+    loop {
+        tokio::select! {
+            done = &mut work => return Ok(done),
+            event = console.next_event() => {
+                if let MasterEvent::Fault(fault) = event? {
+                    tracing::warn!(?fault, "the ambulance reported a fault");
+                }
+            }
+        }
+    }
+}
+
+/// The arm's latest state.
+async fn robot_state(console: &mut Console) -> anyhow::Result<RobotState> {
+    Ok(console
+        .wait_for(
+            "the arm's state",
+            Duration::from_secs(5),
+            |event| match event {
+                MasterEvent::RobotState(state) => Some(state),
+                _ => None,
+            },
+        )
+        .await?)
+}
+
+/// RMS distance from the fitted model's front (upward-facing) vertices to the true
+/// surface (its first breath phase), metres, each distance capped at 0.1 m.
+fn anterior_rms_m(fitted: &[Point3<f64>], triangles: &[[u32; 3]], truth: &Truth) -> f64 {
+    let normals = teleecho_master_core::fit::vertex_normals(fitted, triangles);
+    let (meshes, true_triangles) = truth.meshes();
+    let Some(mesh) = meshes.first() else {
+        return f64::NAN;
+    };
+    let obstacles = ObstacleSet::from_mesh(mesh, true_triangles);
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for (p, normal) in fitted.iter().zip(&normals) {
+        if normal.z > 0.3 {
+            let d = obstacles.distance_m(p, 0.1);
+            sum += d * d;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        f64::NAN
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// A triangle mesh as Wavefront OBJ text (1-based indices).
+fn obj_text(vertices_m: &[Point3<f64>], triangles: &[[u32; 3]]) -> String {
+    use std::fmt::Write;
+    let mut text = String::from("# TeleEcho fitted torso, bed frame, metres\n");
+    for v in vertices_m {
+        let _ = writeln!(text, "v {:.6} {:.6} {:.6}", v.x, v.y, v.z);
+    }
+    for t in triangles {
+        let _ = writeln!(text, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    text
+}
+
+/// The whole headless loopback exam: connect to the in-process ambulance `lb`, subscribe
+/// to its cloud at `endpoint`, run [`run`], write the report, shut down. Exit code 0 when
+/// every target was reached, 1 when not.
+pub async fn run_loopback(
+    lb: crate::loopback::Loopback,
+    request: &crate::cli::ExamRequest,
+    endpoint: &str,
+    operator: &str,
+    out: &mut impl std::io::Write,
+) -> anyhow::Result<std::process::ExitCode> {
+    let crate::loopback::Loopback {
+        agent,
+        console: console_options,
+        world: world_options,
+        ..
+    } = lb;
+    let world = World::build(&world_options)?;
+    let model = teleecho_master_core::shape::shipped_model()?;
+    let session = crate::stream::open_session(
+        &crate::stream::StreamEndpoints {
+            connect: vec![endpoint.to_string()],
+            listen: Vec::new(),
+        },
+        Duration::from_secs(10),
+    )
+    .await?;
+    let mut subscriber = CloudSubscriber::declare(
+        &session,
+        crate::loopback::LOOPBACK_FLEET,
+        crate::loopback::LOOPBACK_AMBULANCE,
+    )
+    .await?;
+    let mut console = Console::connect(console_options).await?;
+    let options = ExamOptions {
+        protocol: request.protocol,
+        operator: operator.to_string(),
+        hold: Duration::from_secs(3),
+        export_model: request.export_model.clone(),
+    };
+    let result = run(&mut console, &mut subscriber, &world, &model, &options, out).await;
+    console.close().await;
+    let _ = session.close().await;
+    agent.shutdown().await;
+    let report = result?;
+    let json = serde_json::to_string_pretty(&report)?;
+    match &request.report {
+        Some(path) => std::fs::write(path, json + "\n")
+            .with_context(|| format!("writing the report {}", path.display()))?,
+        None => writeln!(out, "{json}")?,
+    }
+    let reached = report.targets.iter().filter(|t| t.reached).count();
+    writeln!(
+        out,
+        "exam {}: {reached} of {} targets reached (auto-approved: headless loopback)",
+        report.protocol,
+        report.targets.len()
+    )?;
+    Ok(if reached == report.targets.len() {
+        std::process::ExitCode::SUCCESS
+    } else {
+        std::process::ExitCode::from(1)
+    })
+}

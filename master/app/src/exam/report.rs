@@ -1,0 +1,101 @@
+//! The headless exam's JSON report. Field names are an interface (issue 5): scripts read
+//! `auto_approved`, `targets[].{name, reached, position_error_mm, axis_error_deg,
+//! max_force_n}`, `fit.{rms_mm, modes, update_ms_p50, update_ms_p99}` and
+//! `stream.{rate_hz, latency_ms_p50, latency_ms_p99, mbit_per_s}`. Extend, never rename.
+
+use serde::Serialize;
+
+/// The whole report.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExamReport {
+    /// The protocol examined (`fast`, `lung`, `cardiac`).
+    pub protocol: String,
+    /// Every approval was given by the program (headless loopback), not by a person.
+    pub auto_approved: bool,
+    /// One entry per target of the protocol, in exam order.
+    pub targets: Vec<TargetReport>,
+    /// The shape-model fit.
+    pub fit: FitReport,
+    /// The point-cloud stream as the console received it.
+    pub stream: StreamSummary,
+    /// What the errors are measured against.
+    pub ground_truth: String,
+}
+
+/// One exam target.
+#[derive(Debug, Clone, Serialize)]
+pub struct TargetReport {
+    /// The landmark's name in the model (e.g. `fast_ruq`).
+    pub name: String,
+    /// The probe touched the skin and held contact.
+    pub reached: bool,
+    /// Planned landing point to the true target on the simulated body, millimetres
+    /// (`null` when the patient has no ground truth, e.g. a foreign OBJ, or no plan).
+    pub position_error_mm: Option<f64>,
+    /// Planned probe axis to the true inward surface normal at the true target, degrees.
+    pub axis_error_deg: Option<f64>,
+    /// Largest axial contact force reported while holding, newtons.
+    pub max_force_n: Option<f64>,
+    /// Median axial contact force while holding, newtons.
+    pub median_force_n: Option<f64>,
+    /// Least clearance of the plan's probe body to the fitted model and live cloud, mm.
+    pub plan_clearance_mm: Option<f64>,
+    /// Least clearance of the plan's probe body to the true surface, mm.
+    pub true_clearance_mm: Option<f64>,
+    /// The plan's hash the approval named.
+    pub plan_hash: Option<String>,
+    /// Why the target was not reached (plan refused, robot fault), if it was not.
+    pub problem: Option<String>,
+}
+
+/// The fit's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitReport {
+    /// RMS residual of the fit's front correspondences at the last update, millimetres.
+    pub rms_mm: f64,
+    /// RMS distance of the fitted anterior torso to the true surface, millimetres
+    /// (`null` without ground truth).
+    pub true_rms_mm: Option<f64>,
+    /// Shape modes in the model.
+    pub modes: usize,
+    /// Share of the front model vertices with a correspondence at the last update.
+    pub inlier_share: f64,
+    /// The last fit was trustworthy.
+    pub trustworthy: bool,
+    /// Tracker updates run.
+    pub updates: usize,
+    /// Median tracker update time, milliseconds (wall clock, in this process).
+    pub update_ms_p50: f64,
+    /// 99th-percentile tracker update time, milliseconds.
+    pub update_ms_p99: f64,
+    /// The first (acquisition) fit's time, milliseconds.
+    pub acquire_ms: f64,
+}
+
+/// The stream's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct StreamSummary {
+    /// Frames decoded.
+    pub frames: u64,
+    /// Frames per second.
+    pub rate_hz: f64,
+    /// Capture-to-decoded latency, median, milliseconds.
+    pub latency_ms_p50: f64,
+    /// Capture-to-decoded latency, 99th percentile, milliseconds.
+    pub latency_ms_p99: f64,
+    /// Bandwidth, megabits per second.
+    pub mbit_per_s: f64,
+    /// Points per frame (mean).
+    pub points_per_frame: f64,
+}
+
+/// The `q` quantile (0..=1) of `values` (sorted here), or 0 for none.
+pub fn quantile(values: &[f64], q: f64) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let index = ((sorted.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize;
+    sorted[index]
+}

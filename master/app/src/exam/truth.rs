@@ -1,0 +1,71 @@
+//! Ground truth for the headless exam: where a model landmark really is on the simulated
+//! patient. Landmarks are stored against MakeHuman's original vertex numbering, so on a
+//! MakeHuman-topology patient (every synthesised body, and OBJ exports of one) the same
+//! definition evaluates on the true mesh. Breathing moves the skin: with breathing on,
+//! the truth is the mean over one breath of the landmark and its normal (the errors then
+//! include up to half the breath's excursion).
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use teleecho_master_core::shape::ModelLandmark;
+use teleecho_slave::sim::SimPatient;
+
+/// Breath phases the truth is averaged over.
+const PHASES: usize = 8;
+
+/// The true patient, in the robot base frame.
+pub struct Truth {
+    meshes_in_robot_base: Vec<Vec<Point3<f64>>>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl Truth {
+    /// The truth for `patient`, or `None` if its mesh is not of MakeHuman's topology.
+    pub fn new(patient: &SimPatient, robot_base_from_bed: &Isometry3<f64>) -> Option<Truth> {
+        let expected = teleecho_slave::sim::original_vertex_indices().ok()?.len();
+        if patient.mesh().vertices_m.len() != expected {
+            return None;
+        }
+        let period_s = patient.breathing().period_s();
+        let times: Vec<f64> = if period_s.is_finite() && period_s > 0.0 {
+            (0..PHASES)
+                .map(|k| period_s * k as f64 / PHASES as f64)
+                .collect()
+        } else {
+            vec![0.0]
+        };
+        let meshes_in_robot_base = times
+            .iter()
+            .map(|&t| {
+                patient
+                    .surface_at(t)
+                    .vertices_m
+                    .iter()
+                    .map(|v| robot_base_from_bed * v)
+                    .collect()
+            })
+            .collect();
+        Some(Truth {
+            meshes_in_robot_base,
+            triangles: patient.mesh().triangles.clone(),
+        })
+    }
+
+    /// The landmark's true point and outward unit normal (mean over the breath).
+    pub fn landmark(&self, landmark: &ModelLandmark) -> Option<(Point3<f64>, Vector3<f64>)> {
+        let mut point = Vector3::zeros();
+        let mut normal = Vector3::zeros();
+        for mesh in &self.meshes_in_robot_base {
+            point += landmark.position_on_original_mesh(mesh).ok()?.coords;
+            let [a, b, c] = landmark.triangle_original.map(|i| mesh.get(i as usize));
+            let (a, b, c) = (a?, b?, c?);
+            normal += (b - a).cross(&(c - a)).try_normalize(1e-15)?;
+        }
+        let n = self.meshes_in_robot_base.len() as f64;
+        Some((Point3::from(point / n), normal.try_normalize(1e-12)?))
+    }
+
+    /// Every phase's true mesh (vertices in the robot base frame) and the triangles.
+    pub fn meshes(&self) -> (&[Vec<Point3<f64>>], &[[u32; 3]]) {
+        (&self.meshes_in_robot_base, &self.triangles)
+    }
+}

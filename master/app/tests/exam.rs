@@ -1,0 +1,125 @@
+//! The headless loopback exam as scripts run it: `--loopback --headless --protocol ...
+//! --report FILE --export-model FILE`. One real run of the whole job: stream, fit, plan,
+//! auto-approve, land and hold, with the report checked against what the issue promises.
+#![allow(
+    clippy::expect_used,
+    clippy::unwrap_used,
+    clippy::panic,
+    reason = "tests fail by panicking"
+)]
+
+use std::net::TcpListener;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+/// The whole exam must finish within this (a debug build on two cores takes about a minute).
+const DEADLINE: Duration = Duration::from_secs(600);
+
+/// A TCP port nothing listens on right now.
+fn free_tcp_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("bind")
+        .port()
+}
+
+#[test]
+fn the_fast_exam_fits_plans_clear_lands_and_reports() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let report_path = dir.path().join("report.json");
+    let model_path = dir.path().join("fitted.obj");
+    let child = Command::new(env!("CARGO_BIN_EXE_teleecho-master"))
+        .args([
+            "--loopback",
+            "--headless",
+            "--protocol",
+            "fast",
+            "--no-breathing",
+        ])
+        .args([
+            "--zenoh-listen",
+            &format!("tcp/127.0.0.1:{}", free_tcp_port()),
+        ])
+        .arg("--report")
+        .arg(&report_path)
+        .arg("--export-model")
+        .arg(&model_path)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("runs");
+    let pid = child.id();
+    let (done, finished) = std::sync::mpsc::sync_channel(1);
+    std::thread::Builder::new()
+        .name("exam-wait".into())
+        .spawn(move || {
+            let _ = done.send(child.wait_with_output());
+        })
+        .unwrap();
+    let Ok(output) = finished.recv_timeout(DEADLINE) else {
+        let _ = Command::new("kill").arg(pid.to_string()).status();
+        panic!("the exam did not finish within {DEADLINE:?}");
+    };
+    let output = output.expect("waited");
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    let status = output.status;
+    // Exit 0 only when every target was reached; the report says which were not and why.
+    let code = status.code().expect("exited");
+    assert!(code == 0 || code == 1, "exit {code}\n{stdout}");
+
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&report_path).expect("report written")).unwrap();
+    assert_eq!(report["auto_approved"], true, "{report:#}");
+    assert_eq!(report["protocol"], "fast");
+    let targets = report["targets"].as_array().expect("targets");
+    let names: Vec<&str> = targets
+        .iter()
+        .map(|t| t["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["fast_ruq", "fast_luq", "fast_subxiphoid", "fast_suprapubic"],
+        "{report:#}"
+    );
+    let mut reached = 0;
+    for target in targets {
+        for field in [
+            "reached",
+            "position_error_mm",
+            "axis_error_deg",
+            "max_force_n",
+        ] {
+            assert!(target.get(field).is_some(), "{field} missing: {target:#}");
+        }
+        if target["plan_hash"].is_string() {
+            // Every plan clears the true surface by the planner's margin (15 mm).
+            let clearance = target["true_clearance_mm"].as_f64().expect("measured");
+            assert!(clearance >= 15.0, "{target:#}");
+        } else {
+            assert!(target["problem"].is_string(), "{target:#}");
+        }
+        if target["reached"] == true {
+            reached += 1;
+            let force = target["max_force_n"].as_f64().expect("force");
+            assert!(force > 3.0 && force < 8.0, "{target:#}");
+        }
+    }
+    assert_eq!(code == 0, reached == targets.len(), "{stdout}");
+    // The midline targets are reachable on the default patient.
+    assert!(reached >= 2, "{report:#}\n{stdout}");
+    let fit = &report["fit"];
+    assert_eq!(fit["modes"].as_u64(), Some(5), "{fit:#}");
+    assert!(fit["true_rms_mm"].as_f64().unwrap() < 5.0, "{fit:#}");
+    assert!(fit["update_ms_p50"].as_f64().unwrap() > 0.0, "{fit:#}");
+    for field in ["rate_hz", "latency_ms_p50", "latency_ms_p99", "mbit_per_s"] {
+        assert!(report["stream"][field].as_f64().unwrap() > 0.0, "{field}");
+    }
+    let mesh = teleecho_slave_sim::load_obj(&model_path).expect("the fitted torso is an OBJ");
+    assert!(mesh.vertices_m.len() > 1000, "{}", mesh.vertices_m.len());
+    // Bed frame: the torso lies on the bed, over its centre.
+    let (lo, hi) = mesh.bounding_box_m().unwrap();
+    assert!(
+        lo.z > -0.05 && hi.z < 0.5 && lo.y < 0.0 && hi.y > 0.2,
+        "{lo} {hi}"
+    );
+}
