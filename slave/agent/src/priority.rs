@@ -6,28 +6,37 @@
 //! - the robot loop asks for real-time scheduling (`SCHED_FIFO`, a middling priority), as
 //!   a real controller host runs its servo loop; it sleeps every tick, so it never holds a
 //!   core, and the kernel's real-time throttling caps it anyway;
-//! - the camera and perception threads run at the lowest normal priority (nice 19, and on
-//!   Linux the batch policy, which also gives up wake-up preemption). Lowering a thread's
-//!   own priority needs no privileges; real-time needs `CAP_SYS_NICE` or an rtprio limit.
+//! - the camera and perception threads run at a lowered normal priority (nice 9). Lowering
+//!   a thread's own priority needs no privileges; real-time needs `CAP_SYS_NICE` or an
+//!   rtprio limit.
 
-use thread_priority::{ThreadPriority, set_current_thread_priority};
+use thread_priority::ThreadPriority;
+#[cfg(not(target_os = "linux"))]
+use thread_priority::set_current_thread_priority;
 
 /// The robot loop's real-time priority, on the crate's 0-99 scale: above ordinary
 /// real-time helpers (IRQ threads run at 50), below the kernel's watchdogs (99).
 const ROBOT_LOOP_PRIORITY: u8 = 80;
 
-/// Lowers the calling thread to background priority; logs if the OS refuses, and carries
-/// on at the default priority.
+/// The cameras' and pipeline's priority on the crate's 0-99 scale, which it maps onto
+/// nice values for the normal policy: 23 is nice 9.
+const BACKGROUND_PRIORITY: u8 = 23;
+
+/// Lowers the calling thread to a background priority, nice 9 under the normal policy,
+/// so a busy pipeline yields to the rest of the agent (the robot loop when it cannot get
+/// real-time priority, the control link's tasks). Not nice 19 nor the batch policy: those
+/// starved the stream to under 1 Hz whenever anything else on the machine was busy
+/// (measured: a 2 s gap in the cloud stream during a parallel build). Logs if the OS
+/// refuses, and carries on at the default priority.
 pub fn lower_current_thread() {
     #[cfg(target_os = "linux")]
     let result = thread_priority::unix::set_thread_priority_and_policy(
         thread_priority::unix::thread_native_id(),
-        ThreadPriority::Min,
+        ThreadPriority::Crossplatform(BACKGROUND_PRIORITY.try_into().unwrap_or_default()),
         thread_priority::unix::ThreadSchedulePolicy::Normal(
-            thread_priority::unix::NormalThreadSchedulePolicy::Batch,
+            thread_priority::unix::NormalThreadSchedulePolicy::Other,
         ),
-    )
-    .and_then(|()| set_current_thread_priority(ThreadPriority::Min));
+    );
     #[cfg(not(target_os = "linux"))]
     let result = set_current_thread_priority(ThreadPriority::Min);
     if let Err(error) = result {
