@@ -77,16 +77,33 @@ pub struct Fit {
 }
 
 impl Fit {
-    /// The fitted shape in the model frame, metres.
-    pub fn shape_in_model(&self, model: &ShapeModel) -> Result<Vec<Point3<f64>>, FitError> {
+    /// The statistical shape alone (no local offsets) in the model frame, metres.
+    pub fn statistical_shape_in_model(
+        &self,
+        model: &ShapeModel,
+    ) -> Result<Vec<Point3<f64>>, FitError> {
         Ok(model.synthesize(&self.params)?)
     }
 
-    /// The fitted shape in the robot base frame, metres: the model's vertices where the
-    /// fit puts them on the patient.
+    /// The fitted surface in the model frame, metres: the statistical shape with the local
+    /// offsets applied along its vertex normals (the same normals the offsets were
+    /// measured along).
+    pub fn shape_in_model(&self, model: &ShapeModel) -> Result<Vec<Point3<f64>>, FitError> {
+        let mut shape = model.synthesize(&self.params)?;
+        if self.offsets_m.len() == shape.len() {
+            let normals = vertex_normals(&shape, &model.triangles);
+            for ((p, n), o) in shape.iter_mut().zip(&normals).zip(&self.offsets_m) {
+                *p += n * *o;
+            }
+        }
+        Ok(shape)
+    }
+
+    /// The fitted surface in the robot base frame, metres: the model's vertices (with the
+    /// local offsets) where the fit puts them on the patient.
     pub fn shape_in_robot_base(&self, model: &ShapeModel) -> Result<Vec<Point3<f64>>, FitError> {
-        let shape = model.synthesize(&self.params)?;
-        Ok(shape
+        Ok(self
+            .shape_in_model(model)?
             .iter()
             .map(|p| self.robot_base_from_model * p)
             .collect())
