@@ -14,15 +14,14 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-use anyhow::{Context, anyhow, bail};
+use anyhow::{Context, bail};
 use nalgebra::{Isometry3, Point3, Vector3};
 use teleecho_link::clock;
 use teleecho_master_core::MasterEvent;
 use teleecho_master_core::fit::{Fit, FitOptions, Tracker};
 use teleecho_master_core::plan::{
-    BodyFrame, EulerPrior, LandingConfig, ObstacleSet, PlanRefusal, PlannerConfig,
-    ProbeOrientation, SurfaceCloud, isometry_from_pose, landing_pose, min_plan_clearance_m,
-    plan_landing,
+    LandingConfig, ObstacleSet, PlannerConfig, SurfaceCloud, TargetGoal, isometry_from_pose,
+    min_plan_clearance_m,
 };
 use teleecho_master_core::shape::{ModelLandmark, Protocol, TorsoModel};
 use teleecho_protocol::{PlanId, RobotState};
@@ -40,10 +39,6 @@ const SETTLE_FRAMES: usize = 15;
 const FRAMES_PER_TARGET: usize = 10;
 /// How long to wait for one cloud frame.
 const FRAME_TIMEOUT: Duration = Duration::from_secs(5);
-/// In-plane probe rotations tried, nearest the protocol's first (degrees).
-const IN_PLANE_TRIES_DEG: [f64; 11] = [
-    0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 60.0, -60.0, 90.0, -90.0,
-];
 /// Cloud points within this distance of the probe's axis segment are the probe and the
 /// arm's wrist, not the patient (the console's self-filter for obstacles), metres.
 const SELF_FILTER_RADIUS_M: f64 = 0.07;
@@ -214,21 +209,17 @@ async fn visit(
     };
     let shape = &model.model;
     let fitted = fit.shape_in_robot_base(shape)?;
-    let resolved = landmark
-        .resolve(&model.original_index)
-        .map_err(|e| anyhow!("landmark {}: {e}", landmark.name))?;
-    let target = resolved
-        .position(&fitted)
-        .context("the landmark is not finite on the fitted shape")?;
-    let outward = resolved.triangle_normal(&fitted).unwrap_or_else(Vector3::z);
+    let goal = match TargetGoal::landmark(fit, model, landmark) {
+        Ok(goal) => goal,
+        Err(refusal) => {
+            writeln!(out, "{}: no goal on the fit: {refusal}", landmark.name)?;
+            report.problem = Some(format!("no goal on the fit: {refusal}"));
+            return Ok(report);
+        }
+    };
     let state = robot_state(console).await?;
     let start = isometry_from_pose(&state.robot_base_from_probe_tip);
     let cloud_points = patient_points(&frame.cloud.points_m, &start);
-    let body = BodyFrame::from_axes(
-        &(fit.robot_base_from_model.rotation * Vector3::x()),
-        &(fit.robot_base_from_model.rotation * Vector3::y()),
-    )
-    .context("the fitted model's axes are degenerate")?;
     let limits = teleecho_slave_core::robot::ControllerConfig::default().limits;
     let arm = teleecho_slave_core::robot::kinematics::Arm {
         joint_margin_rad: limits.joint_margin_rad,
@@ -237,38 +228,21 @@ async fn visit(
     let config = PlannerConfig::default();
     let label = format!("{} {}", options.protocol.as_str(), landmark.name);
     let job = {
-        let (landmark, triangles, fitted, config) = (
-            (*landmark).clone(),
-            shape.triangles.clone(),
-            fitted.clone(),
-            config.clone(),
-        );
+        let (triangles, config) = (shape.triangles.clone(), config.clone());
         move || {
             let surface = SurfaceCloud::new(&cloud_points, 0.02);
             let obstacles = ObstacleSet::new(&fitted, &triangles, &cloud_points, 0.005, 0.02);
-            let mut planned = Err(PlanRefusal::InvalidInput("no in-plane rotation tried"));
-            for degrees in IN_PLANE_TRIES_DEG {
-                let orientation = orientation_for(&landmark, degrees.to_radians());
-                let landing = match landing_pose(
-                    &surface,
-                    &target,
-                    &outward,
-                    &body,
-                    &orientation,
-                    &LandingConfig::default(),
-                ) {
-                    Ok(landing) => landing,
-                    Err(refusal) => return Err(refusal),
-                };
-                let mut reach = reach::IkReach::new(arm, state.joint_positions_rad);
-                planned = plan_landing(
-                    plan_id, &label, &start, &landing, &obstacles, &mut reach, &config,
-                );
-                if !matches!(planned, Err(PlanRefusal::Unreachable { .. })) {
-                    break;
-                }
-            }
-            planned
+            let mut reach = reach::IkReach::new(arm, state.joint_positions_rad);
+            goal.plan(
+                plan_id,
+                &label,
+                &start,
+                &surface,
+                &obstacles,
+                &mut reach,
+                &LandingConfig::default(),
+                &config,
+            )
         }
     };
     // Planning takes up to a second: off the async task, with the session driven meanwhile.
@@ -290,10 +264,8 @@ async fn visit(
             let axis = goal.rotation * Vector3::z();
             report.axis_error_deg = Some(axis.angle(&-outward_true).to_degrees());
         }
-        let (meshes, triangles) = truth.meshes();
-        let (meshes, triangles, plan, probe) = (
-            meshes.to_vec(),
-            triangles.to_vec(),
+        let (meshes, plan, probe) = (
+            truth.meshes().to_vec(),
             planned.plan.clone(),
             config.probe.clone(),
         );
@@ -301,7 +273,7 @@ async fn visit(
             meshes
                 .iter()
                 .map(|mesh| {
-                    let surface = ObstacleSet::from_mesh(mesh, &triangles);
+                    let surface = ObstacleSet::from_mesh(&mesh.vertices_m, &mesh.triangles);
                     min_plan_clearance_m(&plan, &surface, &probe, 0.005, 0.1)
                 })
                 .reduce(f64::min)
@@ -338,25 +310,6 @@ async fn visit(
         report.problem = Some(format!("{:?}: {}", fault.code, fault.detail));
     }
     Ok(report)
-}
-
-/// The probe orientation at a target: a cardiac window's seed 002 prior (its yaw; the
-/// axis stays on the normal), else the protocol default across the body; turned by
-/// `extra_rad` about the axis when the arm cannot reach the first choice.
-fn orientation_for(landmark: &ModelLandmark, extra_rad: f64) -> ProbeOrientation {
-    match landmark.orientation_prior {
-        Some(prior) => ProbeOrientation::Prior {
-            prior: EulerPrior {
-                roll_rad: prior.roll_mean_rad,
-                pitch_rad: prior.pitch_mean_rad,
-                yaw_rad: prior.yaw_mean_rad + extra_rad,
-            },
-            tilt: false,
-        },
-        None => ProbeOrientation::Across {
-            in_plane_rad: extra_rad,
-        },
-    }
 }
 
 /// The cloud without the probe and the wrist (points near the probe's axis segment), and
@@ -426,11 +379,10 @@ async fn robot_state(console: &mut Console) -> anyhow::Result<RobotState> {
 /// surface (its first breath phase), metres, each distance capped at 0.1 m.
 fn anterior_rms_m(fitted: &[Point3<f64>], triangles: &[[u32; 3]], truth: &Truth) -> f64 {
     let normals = teleecho_master_core::fit::vertex_normals(fitted, triangles);
-    let (meshes, true_triangles) = truth.meshes();
-    let Some(mesh) = meshes.first() else {
+    let Some(mesh) = truth.meshes().first() else {
         return f64::NAN;
     };
-    let obstacles = ObstacleSet::from_mesh(mesh, true_triangles);
+    let obstacles = ObstacleSet::from_mesh(&mesh.vertices_m, &mesh.triangles);
     let mut sum = 0.0;
     let mut n = 0usize;
     for (p, normal) in fitted.iter().zip(&normals) {

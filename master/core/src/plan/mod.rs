@@ -12,7 +12,9 @@
 //!    by the margin within the arm's reach ([`ReachModel`], [`ReachShell`]); timed by
 //!    trapezoids ([`Trapezoid`]); a [`teleecho_protocol::Plan`] with its [`PlanSummary`]
 //!    (length, duration, least clearance, hash) for the operator, or a [`PlanRefusal`].
-//! 4. [`min_plan_clearance_m`]: any plan held against any mesh (tests use the true body).
+//! 4. [`TargetGoal`]: an operator's choice (a named landmark on the fitted torso or a
+//!    picked point) through steps 1-3, in-plane rotations retried for reach.
+//! 5. [`min_plan_clearance_m`]: any plan held against any mesh (tests use the true body).
 
 mod arc;
 mod clearance;
@@ -23,6 +25,7 @@ mod planner;
 mod pose;
 mod reach;
 mod refusal;
+mod target;
 mod timing;
 
 pub use arc::ArcPath;
@@ -33,6 +36,7 @@ pub use planner::{PlanSummary, PlannedLanding, PlannerConfig, plan_landing};
 pub use pose::{is_finite, isometry_from_pose, pose_from_isometry};
 pub use reach::{ReachModel, ReachShell};
 pub use refusal::PlanRefusal;
+pub use target::{IN_PLANE_TRIES_DEG, TargetGoal, orientation_for};
 pub use timing::{MotionLimits, Trapezoid, unit_profile};
 
 #[cfg(test)]
