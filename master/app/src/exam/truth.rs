@@ -3,19 +3,22 @@
 //! MakeHuman-topology patient (every synthesised body, and OBJ exports of one) the same
 //! definition evaluates on the true mesh. Breathing moves the skin: with breathing on,
 //! the truth is the mean over one breath of the landmark and its normal (the errors then
-//! include up to half the breath's excursion).
+//! include up to half the breath's excursion). The true normal is the skin's at the probe
+//! face's scale (`BodyMesh::outward_normal_near`, 20 mm radius), as the accuracy benchmark
+//! (`master/core/benches/accuracy.rs`) judges it.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use teleecho_master_core::shape::ModelLandmark;
-use teleecho_slave::sim::SimPatient;
+use teleecho_slave::sim::{BodyMesh, SimPatient};
 
 /// Breath phases the truth is averaged over.
 const PHASES: usize = 8;
+/// Radius of the true normal's patch: half the probe face, metres.
+const NORMAL_RADIUS_M: f64 = 0.02;
 
 /// The true patient, in the robot base frame.
 pub struct Truth {
-    meshes_in_robot_base: Vec<Vec<Point3<f64>>>,
-    triangles: Vec<[u32; 3]>,
+    meshes_in_robot_base: Vec<BodyMesh>,
 }
 
 impl Truth {
@@ -36,17 +39,15 @@ impl Truth {
         let meshes_in_robot_base = times
             .iter()
             .map(|&t| {
-                patient
-                    .surface_at(t)
-                    .vertices_m
-                    .iter()
-                    .map(|v| robot_base_from_bed * v)
-                    .collect()
+                let mut mesh = patient.surface_at(t);
+                for v in &mut mesh.vertices_m {
+                    *v = robot_base_from_bed * *v;
+                }
+                mesh
             })
             .collect();
         Some(Truth {
             meshes_in_robot_base,
-            triangles: patient.mesh().triangles.clone(),
         })
     }
 
@@ -55,17 +56,21 @@ impl Truth {
         let mut point = Vector3::zeros();
         let mut normal = Vector3::zeros();
         for mesh in &self.meshes_in_robot_base {
-            point += landmark.position_on_original_mesh(mesh).ok()?.coords;
-            let [a, b, c] = landmark.triangle_original.map(|i| mesh.get(i as usize));
+            let p = landmark.position_on_original_mesh(&mesh.vertices_m).ok()?;
+            let [a, b, c] = landmark
+                .triangle_original
+                .map(|i| mesh.vertices_m.get(i as usize));
             let (a, b, c) = (a?, b?, c?);
-            normal += (b - a).cross(&(c - a)).try_normalize(1e-15)?;
+            let reference = (b - a).cross(&(c - a));
+            normal += mesh.outward_normal_near(&p, &reference, NORMAL_RADIUS_M)?;
+            point += p.coords;
         }
         let n = self.meshes_in_robot_base.len() as f64;
         Some((Point3::from(point / n), normal.try_normalize(1e-12)?))
     }
 
-    /// Every phase's true mesh (vertices in the robot base frame) and the triangles.
-    pub fn meshes(&self) -> (&[Vec<Point3<f64>>], &[[u32; 3]]) {
-        (&self.meshes_in_robot_base, &self.triangles)
+    /// Every phase's true mesh (robot base frame).
+    pub fn meshes(&self) -> &[BodyMesh] {
+        &self.meshes_in_robot_base
     }
 }

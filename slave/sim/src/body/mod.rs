@@ -209,6 +209,35 @@ impl BodyMesh {
         )
     }
 
+    /// The skin's outward unit normal at the scale of a probe face: the area-weighted
+    /// mean normal of the triangles whose centroid lies within `radius_m` of `point_m` and
+    /// that face the same side as `reference` (so a nearby arm or the back does not count).
+    /// Triangles are counter-clockwise seen from outside. `None` if no triangle qualifies.
+    /// This is the ground truth a landing's probe axis is judged against.
+    pub fn outward_normal_near(
+        &self,
+        point_m: &Point3<f64>,
+        reference: &Vector3<f64>,
+        radius_m: f64,
+    ) -> Option<Vector3<f64>> {
+        let mut sum = Vector3::zeros();
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.vertices_m.get(i as usize));
+            let (Some(a), Some(b), Some(c)) = (a, b, c) else {
+                continue;
+            };
+            let centroid = Point3::from((a.coords + b.coords + c.coords) / 3.0);
+            if (centroid - point_m).norm() > radius_m {
+                continue;
+            }
+            let n = (b - a).cross(&(c - a));
+            if n.dot(reference) > 0.0 {
+                sum += n;
+            }
+        }
+        sum.try_normalize(1e-15)
+    }
+
     /// This mesh moved by `pose` (see [`PatientPose`]).
     pub fn posed(&self, pose: &PatientPose) -> BodyMesh {
         pose.apply_to_mesh(self)
