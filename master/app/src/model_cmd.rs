@@ -19,7 +19,7 @@ use teleecho_master_core::shape::{
     AnatomicalLandmarks, BuildOptions, BuildProgress, Provenance, TorsoModel, build_model, decode,
     encode, place_exam_targets,
 };
-use teleecho_slave_sim::{BodyMesh, Landmarks, load_obj, synthesize_with_race};
+use teleecho_slave_sim::{BodyMesh, Landmarks, load_obj, synthesize_with_local};
 
 pub use population::{BodySample, CROP_RULE, TorsoCrop, sample_population, torso_crop};
 
@@ -42,11 +42,15 @@ pub enum ModelCommand {
 #[derive(Debug, Args)]
 pub struct ModelBuildArgs {
     /// Bodies to synthesise (MakeHuman population).
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 200)]
     pub bodies: usize,
     /// Seed of the population's sampling sequence.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Half-range of MakeHuman's local torso modifiers (bust, waist, belly, torso width,
+    /// ...) drawn for each body; 0 trains on the macro parameters alone.
+    #[arg(long, default_value_t = population::DEFAULT_LOCAL_RANGE)]
+    pub local_range: f64,
     /// Keep the fewest modes explaining at least this share of the variance.
     #[arg(long, default_value_t = 0.95)]
     pub variance_share: f64,
@@ -126,13 +130,17 @@ fn bar(len: usize, what: &str) -> ProgressBar {
 
 fn population(args: &ModelBuildArgs) -> anyhow::Result<Training> {
     ensure!(args.bodies >= 2, "--bodies must be at least 2");
-    let samples = sample_population(args.bodies, args.seed);
+    ensure!(
+        (0.0..=1.0).contains(&args.local_range),
+        "--local-range must lie within 0-1"
+    );
+    let samples = sample_population(args.bodies, args.seed, args.local_range);
     let crop = torso_crop()?;
     let progress = bar(samples.len(), "synthesising bodies");
     let mut shapes = Vec::with_capacity(samples.len());
     let mut landmarks = Vec::with_capacity(samples.len());
     for s in &samples {
-        let body = synthesize_with_race(&s.params(), &s.race_mix())
+        let body = synthesize_with_local(&s.params(), &s.race_mix(), &s.local_targets()?)
             .with_context(|| format!("synthesising {s:?}"))?;
         shapes.push(crop.points_of(&body)?);
         landmarks.push(Landmarks::from_mesh(&body)?);
@@ -145,7 +153,7 @@ fn population(args: &ModelBuildArgs) -> anyhow::Result<Training> {
         landmarks: Some(landmarks),
         source: "makehuman",
         description: serde_json::json!({
-            "generator": "teleecho_slave_sim::synthesize_with_race (vendored MakeHuman, CC0)",
+            "generator": "teleecho_slave_sim::synthesize_with_local (vendored MakeHuman, CC0)",
             "sampling": "Halton sequence, bases 2,3,5,7,11,13,17,19 (gender, age, muscle, \
         weight, height, proportions, two race coordinates), index from 1, each dimension shifted by a \
         Cranley-Patterson rotation from SplitMix64 seeded with `seed`",
@@ -159,6 +167,11 @@ fn population(args: &ModelBuildArgs) -> anyhow::Result<Training> {
                 "height": population::HEIGHT_RANGE,
                 "proportions": population::PROPORTIONS_RANGE,
                 "race": "uniform on the simplex (African, Asian, Caucasian)",
+                "local": {
+                    "modifiers": population::LOCAL_MODIFIERS,
+                    "range": [-args.local_range, args.local_range],
+                    "sampling": "uniform, SplitMix64 seeded with seed ^ 0x4C4F43414C000000",
+                },
             },
             "bodies": samples,
         }),

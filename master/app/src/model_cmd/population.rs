@@ -5,13 +5,20 @@
 //! Sampling: a Halton sequence (bases 2, 3, 5, 7, 11, 13, 17, 19, one per dimension),
 //! shifted per dimension by a Cranley-Patterson rotation drawn from the seed with
 //! SplitMix64: low-discrepancy (the population covers the ranges evenly) and reproducible.
+//!
+//! On top of the macro parameters every body gets MakeHuman's local torso modifiers
+//! ([`LOCAL_MODIFIERS`]: bust, waist, hips, belly, torso width and depth, ...) drawn
+//! uniformly from `[-range, range]` by SplitMix64 (independent per body: Halton's high
+//! bases would correlate them over a population this small). Without them the model
+//! only spans what the macro parameters do, and a body with a broader torso or a rounder
+//! belly than that makes the fit slide along the body by centimetres.
 
 use std::collections::VecDeque;
 
 use anyhow::Context;
 use nalgebra::Point3;
 use serde::Serialize;
-use teleecho_slave_sim::{BodyMesh, BodyParams, Landmarks, RaceMix, synthesize};
+use teleecho_slave_sim::{BodyMesh, BodyParams, Landmarks, LocalTargets, RaceMix, synthesize};
 
 /// Share of the population that is adolescent (13-17 years); the rest are 18-80.
 pub const ADOLESCENT_SHARE: f64 = 0.25;
@@ -23,9 +30,29 @@ pub const WEIGHT_RANGE: (f64, f64) = (0.05, 0.95);
 pub const HEIGHT_RANGE: (f64, f64) = (0.35, 0.65);
 /// Proportions range.
 pub const PROPORTIONS_RANGE: (f64, f64) = (0.0, 1.0);
+/// The local torso modifiers varied over the population (symmetric shape modifiers of
+/// the torso, stomach and hips; the translations are left out).
+pub const LOCAL_MODIFIERS: [&str; 14] = [
+    "bust",
+    "underbust",
+    "waist",
+    "hips",
+    "front_chest",
+    "shoulders",
+    "torso_depth",
+    "torso_width",
+    "vshape",
+    "belly",
+    "stomach_tone",
+    "hip_width",
+    "hip_depth",
+    "breast_size",
+];
+/// Default half-range of the local modifiers (MakeHuman weights, `[-1, 1]` at most).
+pub const DEFAULT_LOCAL_RANGE: f64 = 0.7;
 
 /// One training body's parameters, as recorded in the provenance.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BodySample {
     /// 0 female, 1 male.
     pub gender: f64,
@@ -43,6 +70,8 @@ pub struct BodySample {
     pub proportions: f64,
     /// African, Asian, Caucasian shares.
     pub race: [f64; 3],
+    /// The local modifiers' weights, in [`LOCAL_MODIFIERS`] order (empty: none).
+    pub local: Vec<f64>,
 }
 
 impl BodySample {
@@ -56,6 +85,17 @@ impl BodySample {
             height: self.height,
             proportions: self.proportions,
         }
+    }
+
+    /// The local modifiers.
+    pub fn local_targets(&self) -> anyhow::Result<LocalTargets> {
+        let mut local = LocalTargets::default();
+        for (name, value) in LOCAL_MODIFIERS.iter().zip(&self.local) {
+            local
+                .set(name, *value)
+                .with_context(|| format!("local modifier {name}"))?;
+        }
+        Ok(local)
     }
 
     /// The race mix.
@@ -100,11 +140,14 @@ fn splitmix(state: &mut u64) -> f64 {
     (z >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// `count` bodies for `seed` (see the module documentation).
-pub fn sample_population(count: usize, seed: u64) -> Vec<BodySample> {
+/// `count` bodies for `seed`, local modifiers within `±local_range` (0: none; see the
+/// module documentation).
+pub fn sample_population(count: usize, seed: u64, local_range: f64) -> Vec<BodySample> {
     const BASES: [u64; 8] = [2, 3, 5, 7, 11, 13, 17, 19];
     let mut state = seed;
     let shift: Vec<f64> = BASES.iter().map(|_| splitmix(&mut state)).collect();
+    // A separate stream for the local modifiers, so the macro sampling stays as it was.
+    let mut local_state = seed ^ 0x4C4F_4341_4C00_0000;
     let lerp = |(lo, hi): (f64, f64), u: f64| lo + (hi - lo) * u;
     (0..count)
         .map(|i| {
@@ -132,6 +175,14 @@ pub fn sample_population(count: usize, seed: u64) -> Vec<BodySample> {
                 height: lerp(HEIGHT_RANGE, u[4]),
                 proportions: lerp(PROPORTIONS_RANGE, u[5]),
                 race: [a, b - a, 1.0 - b],
+                local: if local_range > 0.0 {
+                    LOCAL_MODIFIERS
+                        .iter()
+                        .map(|_| local_range * (2.0 * splitmix(&mut local_state) - 1.0))
+                        .collect()
+                } else {
+                    Vec::new()
+                },
             }
         })
         .collect()
@@ -253,9 +304,17 @@ mod tests {
 
     #[test]
     fn population_spans_the_ranges_and_is_reproducible() {
-        let a = sample_population(80, 7);
-        assert_eq!(a, sample_population(80, 7));
-        assert_ne!(a, sample_population(80, 8));
+        let a = sample_population(80, 7, DEFAULT_LOCAL_RANGE);
+        assert_eq!(a, sample_population(80, 7, DEFAULT_LOCAL_RANGE));
+        assert_ne!(a, sample_population(80, 8, DEFAULT_LOCAL_RANGE));
+        // The local modifiers do not change the macro sampling.
+        let macro_only = sample_population(80, 7, 0.0);
+        assert!(
+            a.iter()
+                .zip(&macro_only)
+                .all(|(x, y)| x.params() == y.params())
+        );
+        assert!(macro_only.iter().all(|b| b.local.is_empty()));
         let adolescents = a.iter().filter(|b| b.age_years < 18.0).count();
         assert!((14..=26).contains(&adolescents), "{adolescents}");
         assert!(a.iter().any(|b| b.gender < 0.1) && a.iter().any(|b| b.gender > 0.9));
@@ -264,6 +323,12 @@ mod tests {
             assert!(b.params().validate().is_ok());
             assert!((b.race.iter().sum::<f64>() - 1.0).abs() < 1e-12);
             assert!(b.race.iter().all(|r| *r >= 0.0));
+            assert_eq!(b.local.len(), LOCAL_MODIFIERS.len());
+            assert!(b.local.iter().all(|v| v.abs() <= DEFAULT_LOCAL_RANGE));
+            assert!(b.local_targets().unwrap().validate().is_ok());
+        }
+        for k in 0..LOCAL_MODIFIERS.len() {
+            assert!(a.iter().any(|b| b.local[k] > 0.4) && a.iter().any(|b| b.local[k] < -0.4));
         }
         assert!((age_param(11.0) - 0.1875).abs() < 1e-12);
         assert!((age_param(25.0) - 0.5).abs() < 1e-12);
