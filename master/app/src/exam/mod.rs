@@ -30,7 +30,7 @@ use teleecho_slave::sim::World;
 use crate::Console;
 use crate::loopback::{follow_landing, propose_and_approve};
 use crate::stream::{CloudSubscriber, ReceivedCloud};
-use report::{ExamReport, FitReport, StreamSummary, TargetReport, quantile};
+use report::{ExamReport, FitReport, Outcome, StreamSummary, TargetReport, quantile};
 use truth::Truth;
 
 /// Frames the tracker follows before the first plan, so the fit has settled.
@@ -44,6 +44,9 @@ const FRAME_TIMEOUT: Duration = Duration::from_secs(5);
 const SELF_FILTER_RADIUS_M: f64 = 0.07;
 /// How far back along the probe axis the self-filter reaches, metres.
 const SELF_FILTER_LENGTH_M: f64 = 0.45;
+/// How far in front of the probe face the self-filter reaches (the cloud's voxel and noise
+/// around the face), metres.
+const SELF_FILTER_FRONT_M: f64 = 0.01;
 
 /// What the exam runs.
 #[derive(Debug, Clone)]
@@ -206,6 +209,7 @@ async fn visit(
         true_clearance_mm: None,
         plan_hash: None,
         problem: None,
+        outcome: Outcome::Refused,
     };
     let shape = &model.model;
     let fitted = fit.shape_in_robot_base(shape)?;
@@ -291,13 +295,18 @@ async fn visit(
         planned.summary.duration_s,
         planned.summary.min_clearance_m * 1e3
     )?;
+    report.outcome = Outcome::Failed;
     if let Err(reason) = propose_and_approve(console, planned.plan, &options.operator, out).await? {
         writeln!(out, "{}: {reason}", landmark.name)?;
         report.problem = Some(reason);
         return Ok(report);
     }
+    report.outcome = Outcome::Failed;
     let outcome = follow_landing(console, options.hold, out).await?;
     report.reached = outcome.contact && outcome.fault.is_none();
+    if report.reached {
+        report.outcome = Outcome::Reached;
+    }
     report.max_force_n = outcome.forces_n.iter().copied().reduce(f64::max);
     report.median_force_n =
         (!outcome.forces_n.is_empty()).then(|| quantile(&outcome.forces_n, 0.5));
@@ -312,8 +321,8 @@ async fn visit(
     Ok(report)
 }
 
-/// The cloud without the probe and the wrist (points near the probe's axis segment), and
-/// without non-finite points.
+/// The cloud without the probe and the wrist (points near the probe's axis behind its
+/// face), and without non-finite points.
 fn patient_points(
     points_m: &[[f32; 3]],
     robot_base_from_probe_tip: &Isometry3<f64>,
@@ -325,7 +334,13 @@ fn patient_points(
         .map(|p| Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
         .filter(|p| p.coords.iter().all(|c| c.is_finite()))
         .filter(|p| {
-            let along = (p - tip).dot(&back).clamp(0.0, SELF_FILTER_LENGTH_M);
+            // Only what lies behind the probe face can be the probe or the wrist: the
+            // skin in front of a hovering probe is the patient (a cylinder clamped at the
+            // tip cut a hole there, right where the next target's patch lies).
+            let along = (p - tip).dot(&back);
+            if !(-SELF_FILTER_FRONT_M..=SELF_FILTER_LENGTH_M).contains(&along) {
+                return true;
+            }
             ((tip + back * along) - p).norm() > SELF_FILTER_RADIUS_M
         })
         .collect()
@@ -462,14 +477,20 @@ pub async fn run_loopback(
             .with_context(|| format!("writing the report {}", path.display()))?,
         None => writeln!(out, "{json}")?,
     }
-    let reached = report.targets.iter().filter(|t| t.reached).count();
+    let count = |o: Outcome| report.targets.iter().filter(|t| t.outcome == o).count();
+    let failed = count(Outcome::Failed);
     writeln!(
         out,
-        "exam {}: {reached} of {} targets reached (auto-approved: headless loopback)",
+        "exam {}: {} of {} targets reached, {} refused by the planner, {failed} failed \
+         (auto-approved: headless loopback)",
         report.protocol,
-        report.targets.len()
+        count(Outcome::Reached),
+        report.targets.len(),
+        count(Outcome::Refused),
     )?;
-    Ok(if reached == report.targets.len() {
+    // Done is 0: every target reached or refused with a reason before anything moved.
+    // A plan that was sent and did not end in contact is a failure of the exam.
+    Ok(if failed == 0 {
         std::process::ExitCode::SUCCESS
     } else {
         std::process::ExitCode::from(1)

@@ -46,6 +46,22 @@ pub struct TargetReport {
     pub plan_hash: Option<String>,
     /// Why the target was not reached (plan refused, robot fault), if it was not.
     pub problem: Option<String>,
+    /// `reached`; `refused`: the console declined to plan it (no clear, reachable path
+    /// or no surface normal there; nothing moved); `failed`: a plan was sent and did not
+    /// end in contact (a fault, the ambulance's refusal, no contact).
+    pub outcome: Outcome,
+}
+
+/// How one target ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Landed and held contact.
+    Reached,
+    /// Not planned: the planner refused it with a reason; the robot did not move for it.
+    Refused,
+    /// Planned and sent, but it did not end in held contact.
+    Failed,
 }
 
 /// The fit's figures.
