@@ -309,6 +309,67 @@ fn a_link_cut_in_contact_retracts_to_the_entry_pose() {
 }
 
 #[test]
+fn a_retract_after_the_loop_has_already_retracted_reports_the_arm_holding() {
+    let mut linked = LinkedRig::new(rig());
+    landed(&mut linked);
+    // The link drops in contact: the loop retracts to the entry pose by itself and holds.
+    linked.link.cut = true;
+    linked
+        .run_until(10.0, |l| l.rig.controller.mode() == RobotMode::Holding)
+        .expect("holds at the entry pose");
+    linked.link.cut = false;
+    until_event(&mut linked, LIMIT_S, |e| {
+        matches!(e, MasterEvent::PeerRecovered)
+    });
+    // The console, which heard nothing meanwhile, asks for the retraction it meant to.
+    command(
+        &mut linked,
+        CommandBody::ModeRequest(ModeRequest {
+            mode: RequestedMode::Retract,
+        }),
+    )
+    .expect("accepted");
+    // Nothing is left to lift: the arm holds, and the status says so. (It used to keep
+    // saying `Retracting`, the mode the request asked for, and the exam waited for a
+    // retraction that had ended.)
+    until_event(
+        &mut linked,
+        LIMIT_S,
+        |e| matches!(e, MasterEvent::Status(s) if s.mode == RobotMode::Holding),
+    );
+    assert_eq!(linked.rig.controller.mode(), RobotMode::Holding);
+    assert_eq!(
+        linked.link.slave.status(linked.link.now).mode,
+        RobotMode::Holding
+    );
+}
+
+#[test]
+fn a_hold_in_contact_keeps_the_force_and_the_status_says_contact() {
+    let mut linked = LinkedRig::new(rig());
+    landed(&mut linked);
+    command(
+        &mut linked,
+        CommandBody::ModeRequest(ModeRequest {
+            mode: RequestedMode::Hold,
+        }),
+    )
+    .expect("accepted");
+    // In contact a hold keeps regulating the force: the probe stays on the skin, and the
+    // ambulance must not report it as holding in free space.
+    until_event(
+        &mut linked,
+        LIMIT_S,
+        |e| matches!(e, MasterEvent::Status(s) if s.mode == RobotMode::Contact),
+    );
+    assert_eq!(linked.rig.controller.mode(), RobotMode::Contact);
+    assert_eq!(
+        linked.link.slave.status(linked.link.now).mode,
+        RobotMode::Contact
+    );
+}
+
+#[test]
 fn an_estop_from_the_console_latches_until_the_console_clears_it() {
     let mut linked = LinkedRig::new(rig());
     let later = landing_plan(&linked, 2);

@@ -277,78 +277,170 @@ pub(crate) struct LandingOutcome {
     pub contact: bool,
     /// Axial force samples during the hold, newtons.
     pub forces_n: Vec<f64>,
-    /// The fault that stopped the landing, if the robot loop stopped it.
+    /// The first fault the ambulance reported from the approval on, if any: the robot
+    /// loop stopped the landing (before contact, or during the hold) or the retraction.
     pub fault: Option<teleecho_protocol::Fault>,
 }
 
+/// What ends one wait while the probe holds contact.
+enum Held {
+    Force(f64),
+    Fault(teleecho_protocol::Fault),
+}
+
+/// Modes in which the arm is at rest, moving nothing on its own.
+fn at_rest(mode: teleecho_protocol::RobotMode) -> bool {
+    use teleecho_protocol::RobotMode;
+    matches!(
+        mode,
+        RobotMode::Holding | RobotMode::Fault | RobotMode::EStop | RobotMode::Idle
+    )
+}
+
 /// Follows an approved landing: the modes the ambulance reports, the force over `hold`
-/// of contact, then a retraction to the entry pose.
+/// of contact, then a retraction to the entry pose. Every landing ends with a retraction
+/// request and the arm at rest, also one the robot loop stopped: a fault (a missed
+/// deadline, a lost link, a limit) is an outcome recorded in [`LandingOutcome::fault`],
+/// never a wait for a mode the ambulance will not reach.
 pub(crate) async fn follow_landing(
     console: &mut crate::Console,
     hold: Duration,
     out: &mut impl std::io::Write,
 ) -> Result<LandingOutcome, crate::ConsoleError> {
     use teleecho_master_core::MasterEvent;
-    use teleecho_protocol::{CommandBody, ModeRequest, RequestedMode, RobotMode};
+    use teleecho_protocol::RobotMode;
 
     const LANDING: Duration = Duration::from_secs(40);
     let mut outcome = LandingOutcome::default();
-    let mode_is = |wanted: RobotMode| {
-        move |event: MasterEvent| match event {
-            MasterEvent::Status(status) if status.mode == wanted => Some(Ok(())),
-            MasterEvent::Fault(fault) => Some(Err(fault)),
-            _ => None,
-        }
-    };
-    if let Err(fault) = console
+    let touched = console
         .wait_for(
             "the probe to touch the skin",
             LANDING,
-            mode_is(RobotMode::Contact),
+            |event| match event {
+                MasterEvent::Status(status) if status.mode == RobotMode::Contact => Some(Ok(())),
+                MasterEvent::Fault(fault) => Some(Err(fault)),
+                _ => None,
+            },
         )
-        .await?
-    {
-        outcome.fault = Some(fault);
-        return Ok(outcome);
+        .await?;
+    match touched {
+        Ok(()) => {
+            outcome.contact = true;
+            let _ = writeln!(out, "in contact; regulating the force");
+            hold_contact(console, hold, &mut outcome).await?;
+            let mut sorted = outcome.forces_n.clone();
+            sorted.sort_by(f64::total_cmp);
+            if let Some(median) = sorted.get(sorted.len() / 2) {
+                let _ = writeln!(
+                    out,
+                    "contact force {median:.2} N (median of {} samples, setpoint 5 N)",
+                    sorted.len()
+                );
+            }
+        }
+        Err(fault) => outcome.fault = Some(fault),
     }
-    outcome.contact = true;
-    let _ = writeln!(out, "in contact; regulating the force");
+    if let Some(fault) = &outcome.fault {
+        let _ = writeln!(
+            out,
+            "landing stopped by the ambulance ({:?}); retracting",
+            fault.code
+        );
+    }
+    let rest = retract(console, &mut outcome).await?;
+    if rest == RobotMode::Holding {
+        let _ = writeln!(out, "retracted to the entry pose; holding");
+    } else {
+        let _ = writeln!(out, "retraction ended; the arm rests in {rest:?}");
+    }
+    Ok(outcome)
+}
+
+/// Collects the axial force for `hold` of contact, or until the ambulance reports a fault
+/// (the loop then releases the force and retracts by itself).
+async fn hold_contact(
+    console: &mut crate::Console,
+    hold: Duration,
+    outcome: &mut LandingOutcome,
+) -> Result<(), crate::ConsoleError> {
+    use teleecho_master_core::MasterEvent;
+
     let until = teleecho_link::clock::now() + hold;
-    while teleecho_link::clock::now() < until {
+    loop {
         let remaining = until.saturating_duration_since(teleecho_link::clock::now());
+        if remaining.is_zero() {
+            break;
+        }
         match console
             .wait_for("a wrench sample", remaining, |event| match event {
-                MasterEvent::Wrench(w) => Some(w.force_n[2]),
+                MasterEvent::Wrench(w) => Some(Held::Force(w.force_n[2])),
+                MasterEvent::Fault(fault) => Some(Held::Fault(fault)),
                 _ => None,
             })
             .await
         {
-            Ok(force_n) => outcome.forces_n.push(force_n),
+            Ok(Held::Force(force_n)) => outcome.forces_n.push(force_n),
+            Ok(Held::Fault(fault)) => {
+                outcome.fault = Some(fault);
+                break;
+            }
             Err(crate::ConsoleError::Timeout { .. }) => break,
             Err(e) => return Err(e),
         }
     }
-    let mut sorted = outcome.forces_n.clone();
-    sorted.sort_by(f64::total_cmp);
-    if let Some(median) = sorted.get(sorted.len() / 2) {
-        let _ = writeln!(
-            out,
-            "contact force {median:.2} N (median of {} samples, setpoint 5 N)",
-            sorted.len()
-        );
-    }
-    console.act(|session, _| {
+    Ok(())
+}
+
+/// Asks the ambulance to retract and waits until the arm is at rest; returns the mode it
+/// rests in (`Holding` at the entry pose, `Fault` after a fault's own retraction). Only
+/// statuses sent after the request's acknowledgement count, so none from before it can
+/// pass for its outcome.
+async fn retract(
+    console: &mut crate::Console,
+    outcome: &mut LandingOutcome,
+) -> Result<teleecho_protocol::RobotMode, crate::ConsoleError> {
+    use teleecho_master_core::MasterEvent;
+    use teleecho_protocol::{CommandBody, ModeRequest, RequestedMode};
+
+    const ANSWER: Duration = Duration::from_secs(5);
+    const RETRACTION: Duration = Duration::from_secs(40);
+    let seq = console.act(|session, _| {
         session.command(CommandBody::ModeRequest(ModeRequest {
             mode: RequestedMode::Retract,
         }))
     })?;
-    if let Err(fault) = console
-        .wait_for("the probe to retract", LANDING, mode_is(RobotMode::Holding))
-        .await?
-    {
-        outcome.fault = Some(fault);
-        return Ok(outcome);
+    let answer = console
+        .wait_for("the retraction's answer", ANSWER, |event| match event {
+            MasterEvent::Acked { seq: s, .. } if s == seq => Some(Ok(())),
+            MasterEvent::Nacked { seq: s, reason, .. } if s == seq => Some(Err(reason)),
+            MasterEvent::Fault(fault) => {
+                outcome.fault.get_or_insert(fault);
+                None
+            }
+            _ => None,
+        })
+        .await?;
+    match answer {
+        Ok(()) => {}
+        // An e-stop latched meanwhile (its fault was heard): the arm stands still, the
+        // most a retraction could end in.
+        Err(teleecho_protocol::NackReason::EStopLatched) => {
+            return Ok(teleecho_protocol::RobotMode::EStop);
+        }
+        Err(reason) => {
+            return Err(crate::ConsoleError::ProtocolViolation(format!(
+                "the ambulance refused to retract the probe: {reason}"
+            )));
+        }
     }
-    let _ = writeln!(out, "retracted to the entry pose; holding");
-    Ok(outcome)
+    console
+        .wait_for("the probe to retract", RETRACTION, |event| match event {
+            MasterEvent::Status(status) if at_rest(status.mode) => Some(status.mode),
+            MasterEvent::Fault(fault) => {
+                outcome.fault.get_or_insert(fault);
+                None
+            }
+            _ => None,
+        })
+        .await
 }

@@ -320,8 +320,20 @@ impl Controller {
         }
     }
 
-    /// Handles one request from the supervisor at `now_s`.
+    /// Handles one request from the supervisor at `now_s`. Reports the mode afterwards
+    /// even when the request left it as it was (a retraction that had already ended, a hold
+    /// while pressing, a refused plan): the supervisor assumes the mode a request asks for
+    /// until the loop answers, and without an answer its status would keep that guess.
     pub fn handle(&mut self, now_s: f64, request: ExecRequest) {
+        let before = self.mode();
+        self.apply(now_s, request);
+        if self.mode() == before {
+            self.events
+                .push_back(ControllerEvent::ModeChanged { mode: before });
+        }
+    }
+
+    fn apply(&mut self, now_s: f64, request: ExecRequest) {
         // A latched e-stop ignores everything but another e-stop, its release, and the
         // link state; nothing else may move the arm.
         if matches!(self.phase, Phase::EStop)

@@ -7,9 +7,10 @@ use teleecho_protocol::{FaultCode, PlanId, RobotMode};
 /// One thing that happened in the robot loop.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ControllerEvent {
-    /// The controller entered a new mode.
+    /// The controller entered a new mode, or handled a request that left its mode as it
+    /// was (so the supervisor learns the loop's real mode after every request it sends).
     ModeChanged {
-        /// The new mode.
+        /// The mode now.
         mode: RobotMode,
     },
     /// A limit was breached or a sensor failed; `detail` says what was done about it.
