@@ -139,20 +139,7 @@ async fn stream(args: &StreamArgs) -> anyhow::Result<ExitCode> {
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
-        println!(
-            "{} frames ({} missed, {} rejected): {:.1} Hz, latency p50 {:.1} ms p99 {:.1} ms, \
-             {:.2} Mbit/s, {:.0} points/frame, {:.1} bits/point, decode p50 {:.2} ms",
-            report.frames,
-            report.missed,
-            subscriber.rejected(),
-            report.rate_hz,
-            report.latency_ms_p50,
-            report.latency_ms_p99,
-            report.mbit_per_s,
-            report.points_per_frame,
-            report.bits_per_point,
-            report.decode_ms_p50
-        );
+        println!("{}", stream_line(&report));
         if let Some(frame) = last {
             println!(
                 "last frame: sequence {}, cameras {:?}, {} points, quantisation {} bits ({:.2} mm)",
@@ -169,6 +156,29 @@ async fn stream(args: &StreamArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
+}
+
+/// A stream report on one line: the stream as it arrived, then the frames decoded.
+fn stream_line(report: &teleecho_master_core::StreamReport) -> String {
+    format!(
+        "{} frames arrived ({} missed): {:.1} Hz, latency p50 {:.1} ms p99 {:.1} ms \
+         (capture to arrival), {:.2} Mbit/s; {} decoded ({} superseded, {} rejected), \
+         {:.0} points/frame, {:.1} bits/point, decode p50 {:.2} ms, \
+         capture to decoded p50 {:.1} ms",
+        report.received,
+        report.missed,
+        report.rate_hz,
+        report.latency_ms_p50,
+        report.latency_ms_p99,
+        report.mbit_per_s,
+        report.frames,
+        report.superseded,
+        report.rejected,
+        report.points_per_frame,
+        report.bits_per_point,
+        report.decode_ms_p50,
+        report.decoded_latency_ms_p50
+    )
 }
 
 fn certs(args: &CertsArgs) -> anyhow::Result<ExitCode> {
@@ -273,20 +283,8 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     // Close cleanly either way, so the ambulance sees a session end, not a lost link.
     console.close().await;
     if let Some(watcher) = watcher {
-        let (report, rejected) = watcher.finish().await;
-        writeln!(
-            out,
-            "point-cloud stream: {} frames ({} missed, {rejected} rejected), {:.1} Hz, latency p50 {:.1} ms p99 {:.1} ms, \
-             {:.2} Mbit/s, {:.0} points/frame, {:.1} bits/point",
-            report.frames,
-            report.missed,
-            report.rate_hz,
-            report.latency_ms_p50,
-            report.latency_ms_p99,
-            report.mbit_per_s,
-            report.points_per_frame,
-            report.bits_per_point
-        )?;
+        let (report, _) = watcher.finish().await;
+        writeln!(out, "point-cloud stream: {}", stream_line(&report))?;
     }
     if let Some((agent, _)) = agent {
         agent.shutdown().await;

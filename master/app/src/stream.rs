@@ -4,18 +4,21 @@
 //!
 //! The subscriber keeps only the newest sample (a zenoh ring channel of one): a console
 //! that stalls (a slow frame, a busy GPU) resumes on the newest cloud, never on a queue of
-//! stale ones, and its memory stays flat whatever the publisher's rate.
+//! stale ones, and its memory stays flat whatever the publisher's rate. Every sample is
+//! metered as it arrives, in zenoh's callback before the ring, so the report's rate,
+//! latency and bandwidth are the stream's, however few frames the console reads.
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{Context, anyhow};
 use teleecho_cloud::{DecodedCloud, FrameMeta};
 use teleecho_link::clock;
-use teleecho_master_core::{FrameArrival, StreamMeter, StreamReport};
+use teleecho_master_core::{FrameArrival, SampleArrival, StreamMeter, StreamReport};
 use teleecho_protocol::keys::DataPlaneKeys;
 use teleecho_slave::data_plane::DataPlaneOptions;
 use zenoh::Session;
-use zenoh::handlers::{RingChannel, RingChannelHandler};
+use zenoh::handlers::{IntoHandler, RingChannel, RingChannelHandler};
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
@@ -184,9 +187,32 @@ pub struct ReceivedCloud {
 /// A latest-value subscriber to one ambulance's clouds.
 pub struct CloudSubscriber {
     subscriber: Subscriber<RingChannelHandler<Sample>>,
-    meter: StreamMeter,
+    /// Shared with zenoh's callback, which meters every arriving sample.
+    meter: Arc<Mutex<StreamMeter>>,
     rejected: u64,
     start: std::time::Instant,
+}
+
+/// The meter, whoever panicked while holding it (its figures stay usable).
+fn lock(meter: &Mutex<StreamMeter>) -> std::sync::MutexGuard<'_, StreamMeter> {
+    meter
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// What the stream meter learns from a sample on arrival: its size, and its sequence
+/// number and capture time if its metadata reads (a hostile one is still counted).
+fn arrival(sample: &Sample, arrived_at_s: f64) -> SampleArrival {
+    let meta = sample
+        .attachment()
+        .and_then(|a| FrameMeta::from_json_bytes(&a.to_bytes()).ok());
+    SampleArrival {
+        sequence: meta.as_ref().map(|m| m.sequence),
+        arrived_at_s,
+        latency_s: meta
+            .map(|m| clock::unix_now_ns().saturating_sub(m.capture_time_unix_ns) as f64 * 1e-9),
+        payload_bytes: sample.payload().len(),
+    }
 }
 
 impl CloudSubscriber {
@@ -197,16 +223,25 @@ impl CloudSubscriber {
         ambulance: &str,
     ) -> anyhow::Result<CloudSubscriber> {
         let keys = DataPlaneKeys::new(fleet, ambulance)?;
+        let start = clock::now();
+        let meter = Arc::new(Mutex::new(StreamMeter::new()));
+        let (ring, handler) = RingChannel::new(1).into_handler();
+        let arrivals = Arc::clone(&meter);
+        let metered = move |sample: Sample| {
+            let arrived = arrival(&sample, (clock::now() - start).as_secs_f64());
+            lock(&arrivals).arrived(&arrived);
+            ring.call(sample);
+        };
         let subscriber = session
             .declare_subscriber(keys.cloud)
-            .with(RingChannel::new(1))
+            .with((metered, handler))
             .await
             .map_err(|e| anyhow!("declaring the cloud subscriber: {e}"))?;
         Ok(CloudSubscriber {
             subscriber,
-            meter: StreamMeter::new(),
+            meter,
             rejected: 0,
-            start: clock::now(),
+            start,
         })
     }
 
@@ -246,6 +281,7 @@ impl CloudSubscriber {
         let decoded = self.decode(&sample);
         if decoded.is_err() {
             self.rejected += 1;
+            lock(&self.meter).record_rejected();
         }
         Ok(Some(decoded))
     }
@@ -267,7 +303,7 @@ impl CloudSubscriber {
         );
         let now_ns = clock::unix_now_ns();
         let latency_s = now_ns.saturating_sub(meta.capture_time_unix_ns) as f64 * 1e-9;
-        self.meter.record(&FrameArrival {
+        lock(&self.meter).record(&FrameArrival {
             sequence: meta.sequence,
             decoded_at_s: (clock::now() - self.start).as_secs_f64(),
             latency_s,
@@ -284,9 +320,10 @@ impl CloudSubscriber {
         })
     }
 
-    /// The stream's figures so far.
+    /// The stream's figures so far: the stream as it arrives (every sample, also those
+    /// the ring replaced before they were read) and the frames read (see [`StreamReport`]).
     pub fn report(&self) -> StreamReport {
-        self.meter.report()
+        lock(&self.meter).report()
     }
 
     /// Frames received that did not decode.

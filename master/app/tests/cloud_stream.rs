@@ -224,6 +224,76 @@ async fn a_console_process_finds_three_ambulances_through_a_router_and_streams_o
     let _ = timeout(DEADLINE, router.close()).await;
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_console_that_reads_few_frames_reports_the_rate_the_stream_arrives_at() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut options = DataPlaneOptions::new(FLEET, "amb-rate");
+    options.listen.push(endpoint.clone());
+    let ambulance = Ambulance::start("amb-rate", options, real_frame()).await;
+    let session = open_session(
+        &StreamEndpoints {
+            connect: vec![endpoint],
+            listen: Vec::new(),
+        },
+        DEADLINE,
+    )
+    .await
+    .expect("console session");
+    let mut subscriber = CloudSubscriber::declare(&session, FLEET, "amb-rate")
+        .await
+        .expect("subscriber");
+    // As in the exam: the console reads a frame only when it needs one and is busy in
+    // between (fitting, planning), so its ring replaces most frames before they are read.
+    let (first, last, read) = timeout(DEADLINE, async {
+        let first = subscriber.next(DEADLINE).await.unwrap().expect("a frame");
+        let mut last = first.clone();
+        let mut read = 1u64;
+        while last.meta.sequence < first.meta.sequence + 30 {
+            tokio::time::sleep(Duration::from_millis(300)).await;
+            last = subscriber.next(DEADLINE).await.unwrap().expect("a frame");
+            read += 1;
+        }
+        (first, last, read)
+    })
+    .await
+    .expect("thirty frames published in time");
+    let report = subscriber.report();
+    let _ = session.close().await;
+    ambulance.stop().await;
+    eprintln!(
+        "read {read} frames, sequence {} to {}: {report:?}",
+        first.meta.sequence, last.meta.sequence
+    );
+    assert_eq!(report.frames, read);
+    assert_eq!(report.rejected, 0);
+    // Every frame between the first and the last read arrived, or is counted as missed;
+    // those that arrived but were not read were replaced in the ring.
+    let span = last.meta.sequence - first.meta.sequence;
+    assert!(report.received + report.missed > span, "{report:?}");
+    assert!(
+        report.superseded + read + report.missed > span,
+        "{report:?}"
+    );
+    // The rate and bandwidth are the stream's: the publisher's sequence over its capture
+    // times (about 30 Hz), not the console's reading rate (about 3 Hz here).
+    let capture_span_s =
+        (last.meta.capture_time_unix_ns - first.meta.capture_time_unix_ns) as f64 * 1e-9;
+    let published_hz = span as f64 / capture_span_s;
+    assert!(
+        report.rate_hz > 0.5 * published_hz && report.rate_hz < 2.0 * published_hz,
+        "{} Hz arriving, {published_hz:.1} Hz published: {report:?}",
+        report.rate_hz
+    );
+    let published_mbit_per_s = published_hz * first.payload_bytes as f64 * 8e-6;
+    assert!(
+        report.mbit_per_s > 0.5 * published_mbit_per_s
+            && report.mbit_per_s < 2.0 * published_mbit_per_s,
+        "{} Mbit/s arriving, {published_mbit_per_s:.2} published: {report:?}",
+        report.mbit_per_s
+    );
+    assert!(report.latency_ms_p50 > 0.0 && report.decoded_latency_ms_p50 > 0.0);
+}
+
 /// Resident memory of process `pid`, bytes (Linux).
 fn rss_bytes(pid: u32) -> u64 {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("proc status");

@@ -15,4 +15,4 @@ pub mod stream_meter;
 pub use config::MasterConfig;
 pub use event::{MasterEvent, SessionError};
 pub use session::{LinkSummary, MasterSession, PendingPlan};
-pub use stream_meter::{FrameArrival, StreamMeter, StreamReport};
+pub use stream_meter::{FrameArrival, SampleArrival, StreamMeter, StreamReport};
