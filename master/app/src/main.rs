@@ -5,7 +5,7 @@
     reason = "a CLI reports on stdout/stderr"
 )]
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
 use clap::Parser;
@@ -22,6 +22,9 @@ use teleecho_slave_core::SlaveConfig;
 async fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
+        // Colour codes only for a person at a terminal, not in a log file or a test's
+        // captured output (which filters the log by level).
+        .with_ansi(std::io::stderr().is_terminal())
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| "warn,teleecho=info".into()),
