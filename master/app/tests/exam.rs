@@ -137,7 +137,16 @@ fn the_fast_exam_fits_plans_clear_lands_and_reports() {
         );
     }
     let fit = &report["fit"];
-    assert_eq!(fit["modes"].as_u64(), Some(5), "{fit:#}");
+    assert_eq!(
+        fit["modes"].as_u64(),
+        Some(
+            teleecho_master_core::shape::shipped_model()
+                .unwrap()
+                .model
+                .n_modes() as u64
+        ),
+        "{fit:#}"
+    );
     assert!(fit["true_rms_mm"].as_f64().unwrap() < 5.0, "{fit:#}");
     assert!(fit["update_ms_p50"].as_f64().unwrap() > 0.0, "{fit:#}");
     for field in ["rate_hz", "latency_ms_p50", "latency_ms_p99", "mbit_per_s"] {

@@ -67,33 +67,30 @@ pub async fn run(
     subscriber: &mut CloudSubscriber,
     world: &World,
     model: &TorsoModel,
+    prepared: Prepared,
     options: &ExamOptions,
     out: &mut impl std::io::Write,
 ) -> anyhow::Result<ExamReport> {
-    let robot_base_from_bed = world.robot.bed_from_robot_base().inverse();
-    let truth = Truth::new(&world.patient, &robot_base_from_bed);
-    let shape = Arc::new(model.model.clone());
-    let mut tracker = Tracker::new(Arc::clone(&shape), FitOptions::default())?;
+    let Prepared { truth, mut tracker } = prepared;
+    let shape = Arc::clone(tracker.model());
     let mut timings_ms = Vec::new();
     let mut acquire_ms = None;
-
-    let mut fit_frame = |tracker: &mut Tracker, frame: &ReceivedCloud| -> anyhow::Result<Fit> {
-        let t = clock::now();
-        let fit = tracker.update(&frame.cloud.points_m)?.clone();
-        let ms = (clock::now() - t).as_secs_f64() * 1e3;
+    let mut record = |ms: f64| {
         if acquire_ms.is_none() {
             acquire_ms = Some(ms);
         } else {
             timings_ms.push(ms);
         }
-        Ok(fit)
     };
 
     let mut latest = None;
     let mut fit = None;
     for _ in 0..SETTLE_FRAMES {
         let frame = next_frame(console, subscriber).await?;
-        fit = Some(fit_frame(&mut tracker, &frame)?);
+        let (next, fitted, ms) = track(console, tracker, &frame).await?;
+        tracker = next;
+        record(ms);
+        fit = Some(fitted);
         latest = Some(frame);
     }
     let (mut fit, mut frame) = (fit.context("no fit")?, latest.context("no cloud frame")?);
@@ -122,7 +119,10 @@ pub async fn run(
     for (index, landmark) in targets.iter().enumerate() {
         for _ in 0..FRAMES_PER_TARGET {
             let next = next_frame(console, subscriber).await?;
-            fit = fit_frame(&mut tracker, &next)?;
+            let (again, fitted, ms) = track(console, tracker, &next).await?;
+            tracker = again;
+            record(ms);
+            fit = fitted;
             frame = next;
         }
         let plan_id = PlanId(index as u64 + 1);
@@ -175,6 +175,10 @@ pub async fn run(
             latency_ms_p99: stream.latency_ms_p99,
             mbit_per_s: stream.mbit_per_s,
             points_per_frame: stream.points_per_frame,
+            received: stream.received,
+            superseded: stream.superseded,
+            missed: stream.missed,
+            decoded_latency_ms_p50: stream.decoded_latency_ms_p50,
         },
         ground_truth: match (&truth, world.patient.breathing().period_s().is_finite()) {
             (None, _) => "none: the patient mesh is not of MakeHuman topology".into(),
@@ -182,6 +186,48 @@ pub async fn run(
             (Some(_), false) => "the simulated body".into(),
         },
     })
+}
+
+/// What the exam needs before it connects: the ground truth and the tracker, built while
+/// no session is open (they take a while in a debug build, and the ambulance would count
+/// the console's silence as a lost link).
+pub struct Prepared {
+    /// The simulated patient's truth, if its mesh has MakeHuman's topology.
+    truth: Option<Truth>,
+    /// The tracker over the model.
+    tracker: Tracker,
+}
+
+impl Prepared {
+    /// Truth for `world`'s patient and a tracker over `model`.
+    pub fn new(world: &World, model: &TorsoModel) -> anyhow::Result<Prepared> {
+        let robot_base_from_bed = world.robot.bed_from_robot_base().inverse();
+        Ok(Prepared {
+            truth: Truth::new(&world.patient, &robot_base_from_bed),
+            tracker: Tracker::new(Arc::new(model.model.clone()), FitOptions::default())?,
+        })
+    }
+}
+
+/// One tracker update on `frame`, off the async task with the session driven meanwhile;
+/// the tracker comes back with the fit and the update's time in milliseconds.
+async fn track(
+    console: &mut Console,
+    mut tracker: Tracker,
+    frame: &ReceivedCloud,
+) -> anyhow::Result<(Tracker, Fit, f64)> {
+    let points_m = frame.cloud.points_m.clone();
+    let (tracker, fit, ms) = drive(
+        console,
+        tokio::task::spawn_blocking(move || {
+            let t = clock::now();
+            let fit = tracker.update(&points_m).cloned();
+            let ms = (clock::now() - t).as_secs_f64() * 1e3;
+            (tracker, fit, ms)
+        }),
+    )
+    .await??;
+    Ok((tracker, fit?, ms))
 }
 
 /// Plans, approves and follows one target.
@@ -459,6 +505,7 @@ pub async fn run_loopback(
         crate::loopback::LOOPBACK_AMBULANCE,
     )
     .await?;
+    let prepared = Prepared::new(&world, &model)?;
     let mut console = Console::connect(console_options).await?;
     let options = ExamOptions {
         protocol: request.protocol,
@@ -466,7 +513,16 @@ pub async fn run_loopback(
         hold: Duration::from_secs(3),
         export_model: request.export_model.clone(),
     };
-    let result = run(&mut console, &mut subscriber, &world, &model, &options, out).await;
+    let result = run(
+        &mut console,
+        &mut subscriber,
+        &world,
+        &model,
+        prepared,
+        &options,
+        out,
+    )
+    .await;
     console.close().await;
     let _ = session.close().await;
     agent.shutdown().await;

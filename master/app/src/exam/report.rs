@@ -91,18 +91,26 @@ pub struct FitReport {
 /// The stream's figures.
 #[derive(Debug, Clone, Serialize)]
 pub struct StreamSummary {
-    /// Frames decoded.
+    /// Frames the console decoded (it takes the newest when it needs one).
     pub frames: u64,
-    /// Frames per second.
+    /// The stream's rate as it arrives at the console, frames per second.
     pub rate_hz: f64,
-    /// Capture-to-decoded latency, median, milliseconds.
+    /// Capture-to-arrival latency over every arriving frame, median, milliseconds.
     pub latency_ms_p50: f64,
-    /// Capture-to-decoded latency, 99th percentile, milliseconds.
+    /// Capture-to-arrival latency, 99th percentile, milliseconds.
     pub latency_ms_p99: f64,
-    /// Bandwidth, megabits per second.
+    /// The stream's bandwidth as it arrives, megabits per second.
     pub mbit_per_s: f64,
-    /// Points per frame (mean).
+    /// Points per decoded frame (mean).
     pub points_per_frame: f64,
+    /// Frames that arrived.
+    pub received: u64,
+    /// Frames that arrived and were replaced by a newer one before the console read them.
+    pub superseded: u64,
+    /// Gaps in the arriving sequence numbers (frames lost on the way).
+    pub missed: u64,
+    /// Capture-to-decoded latency (how old a frame is when used), median, milliseconds.
+    pub decoded_latency_ms_p50: f64,
 }
 
 /// The `q` quantile (0..=1) of `values` (sorted here), or 0 for none.
