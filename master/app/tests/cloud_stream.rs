@@ -305,6 +305,9 @@ fn rss_bytes(pid: u32) -> u64 {
     kb * 1024
 }
 
+/// Frames the agent publishes while the console stalls.
+const STALL_FRAMES: u64 = 40;
+
 struct KillOnDrop(Child);
 
 impl Drop for KillOnDrop {
@@ -366,8 +369,20 @@ async fn a_console_that_stalls_resumes_on_the_newest_frame_and_the_agent_does_no
     }
     let first = first.expect("frames");
     let rss_before = rss_bytes(pid);
-    // The stall under test: the console does not read for 2 s.
+    // The stall under test: the console does not read for at least 2 s and until the
+    // agent has published 40 frames meanwhile (counted where they arrive, before the
+    // ring), so the frames a queue would hold are well above the allocator's noise
+    // however slowly a loaded machine renders them.
+    let received_before = subscriber.report().received;
+    let stall_deadline = tokio::time::Instant::now() + DEADLINE;
     tokio::time::sleep(Duration::from_secs(2)).await;
+    while subscriber.report().received < received_before + STALL_FRAMES {
+        assert!(
+            tokio::time::Instant::now() < stall_deadline,
+            "fewer than {STALL_FRAMES} frames published within {DEADLINE:?} of stalling"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
     let rss_after = rss_bytes(pid);
     let resumed = subscriber
         .next(DEADLINE)

@@ -123,7 +123,22 @@ fn the_fast_exam_fits_plans_clear_lands_and_reports() {
             stalled.push(target["name"].as_str().unwrap());
         }
     }
-    assert_eq!(code == 0, reached == targets.len(), "{stdout}");
+    // Exit 0 exactly when no target failed: each was reached or refused before moving.
+    let failed = targets.iter().filter(|t| t["outcome"] == "failed").count();
+    assert_eq!(code == 0, failed == 0, "{stdout}");
+    for target in targets {
+        let outcome = target["outcome"].as_str().expect("outcome");
+        assert_eq!(
+            outcome == "reached",
+            target["reached"] == true,
+            "{target:#}"
+        );
+        assert_eq!(
+            outcome == "refused",
+            !target["plan_hash"].is_string(),
+            "{target:#}"
+        );
+    }
     if !stalled.is_empty() {
         eprintln!("the machine stalled during the landing at {stalled:?}:\n{stdout}");
     }
