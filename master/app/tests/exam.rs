@@ -95,7 +95,6 @@ fn the_fast_exam_fits_plans_clear_lands_and_reports() {
         ["fast_ruq", "fast_luq", "fast_subxiphoid", "fast_suprapubic"],
         "{report:#}"
     );
-    let mut reached = 0;
     let mut stalled = Vec::new();
     for target in targets {
         for field in [
@@ -114,7 +113,6 @@ fn the_fast_exam_fits_plans_clear_lands_and_reports() {
             assert!(target["problem"].is_string(), "{target:#}");
         }
         if target["reached"] == true {
-            reached += 1;
             let force = target["max_force_n"].as_f64().expect("force");
             assert!(force > 3.0 && force < 8.0, "{target:#}");
         } else if let Some(problem) = target["problem"].as_str()
