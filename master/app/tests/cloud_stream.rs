@@ -374,11 +374,11 @@ async fn a_console_that_stalls_resumes_on_the_newest_frame_and_the_agent_does_no
     // ring), so the frames a queue would hold are well above the allocator's noise
     // however slowly a loaded machine renders them.
     let received_before = subscriber.report().received;
-    let stall_deadline = tokio::time::Instant::now() + DEADLINE;
+    let stall_deadline = teleecho_link::clock::now() + DEADLINE;
     tokio::time::sleep(Duration::from_secs(2)).await;
     while subscriber.report().received < received_before + STALL_FRAMES {
         assert!(
-            tokio::time::Instant::now() < stall_deadline,
+            teleecho_link::clock::now() < stall_deadline,
             "fewer than {STALL_FRAMES} frames published within {DEADLINE:?} of stalling"
         );
         tokio::time::sleep(Duration::from_millis(200)).await;
