@@ -37,10 +37,6 @@ fn a_small_population_builds_byte_identically_and_reads_back() {
             "8".as_ref(),
             "--seed".as_ref(),
             "3".as_ref(),
-            // Macro parameters alone: with the local modifiers, some populations this
-            // small give a mean torso whose flank the PLAPS ray misses (a typed error).
-            "--local-range".as_ref(),
-            "0".as_ref(),
             "--out".as_ref(),
             out.as_os_str(),
         ]);
@@ -58,8 +54,6 @@ fn a_small_population_builds_byte_identically_and_reads_back() {
         "8".as_ref(),
         "--seed".as_ref(),
         "4".as_ref(),
-        "--local-range".as_ref(),
-        "0".as_ref(),
         "--out".as_ref(),
         c.as_os_str(),
     ]);

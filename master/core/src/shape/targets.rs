@@ -11,6 +11,13 @@
 //! (straight down onto the front, or horizontal inwards onto a flank) and the target is
 //! the first surface the ray meets.
 //!
+//! The torso is cropped with the arms off, which leaves each flank open where the arm lay
+//! against it (on MakeHuman bodies from about half the chest side's height up), so a flank
+//! ray at its nominal height can pass through that opening, or graze its lower edge, on
+//! some mean shapes. A flank ray that meets nothing is lowered towards the bed (further
+//! posterior on the same axillary line) in [`FLANK_STEP_M`] steps, at most
+//! [`FLANK_MAX_DROP_M`]; a front ray is never moved.
+//!
 //! | target | protocol | rule |
 //! |---|---|---|
 //! | `fast_ruq` | FAST | right upper quadrant (Morison's pouch): right mid-axillary line (height of the right chest side) at `xiphoid - 0.35 A`, from the right |
@@ -32,6 +39,12 @@ use super::landmarks::{
 
 /// Where a ray starts from the target's line: far enough to be outside any torso, metres.
 const OUTSIDE_M: f64 = 2.0;
+
+/// Step by which a flank ray that met no surface is lowered towards the bed, metres.
+const FLANK_STEP_M: f64 = 0.005;
+
+/// Furthest a flank ray is lowered before the target counts as having no surface, metres.
+const FLANK_MAX_DROP_M: f64 = 0.03;
 
 /// Seed 002 Table 1 (degrees): roll, pitch, yaw as (mean, sd).
 const A4C_DEG: [(f64, f64); 3] = [(-36.2, 4.8), (27.8, 5.7), (167.5, 9.4)];
@@ -57,6 +70,8 @@ struct Rule {
     protocol: Protocol,
     through_m: Point3<f64>,
     direction: Vector3<f64>,
+    /// Whether the ray may be lowered when it meets nothing (flank rays).
+    lowers: bool,
     prior: Option<OrientationPrior>,
 }
 
@@ -97,6 +112,7 @@ fn rules(a: &AnatomicalLandmarks) -> Result<Vec<Rule>, LandmarkError> {
         protocol,
         through_m: Point3::new(midline_x + x_from_midline, y, 0.0),
         direction: down,
+        lowers: false,
         prior,
     };
     let side = |name, protocol, left: bool, y: f64, z: f64| Rule {
@@ -104,6 +120,7 @@ fn rules(a: &AnatomicalLandmarks) -> Result<Vec<Rule>, LandmarkError> {
         protocol,
         through_m: Point3::new(midline_x, y, z),
         direction: if left { from_left } else { from_right },
+        lowers: true,
         prior: None,
     };
     let posterior_axillary_left_z = 0.5 * a.chest_left_m.z;
@@ -224,9 +241,19 @@ pub fn place_exam_targets(
         });
     }
     let mut out = Vec::new();
+    let drops = if FLANK_STEP_M > 0.0 {
+        (FLANK_MAX_DROP_M / FLANK_STEP_M).round() as usize
+    } else {
+        0
+    };
     for rule in rules(anatomy)? {
-        let origin = rule.through_m - OUTSIDE_M * rule.direction;
-        let (triangle, barycentric) = first_hit(mean_m, triangles, &origin, &rule.direction)
+        let tries = if rule.lowers { drops } else { 0 };
+        let (triangle, barycentric) = (0..=tries)
+            .find_map(|k| {
+                let through = rule.through_m - Vector3::z() * (k as f64 * FLANK_STEP_M);
+                let origin = through - OUTSIDE_M * rule.direction;
+                first_hit(mean_m, triangles, &origin, &rule.direction, OUTSIDE_M)
+            })
             .ok_or(LandmarkError::NoSurface(rule.name))?;
         let mut triangle_original = [0u32; 3];
         for (o, &i) in triangle_original.iter_mut().zip(&triangle) {
@@ -245,13 +272,16 @@ pub fn place_exam_targets(
     Ok(out)
 }
 
-/// The triangle the ray `origin + t direction` (t > 0) meets first, and the hit's
-/// barycentric coordinates on it (Möller-Trumbore, both faces).
+/// The triangle the ray `origin + t direction` (`0 < t <= max_t`) meets first, and the
+/// hit's barycentric coordinates on it (Möller-Trumbore, both faces). `max_t` ends the ray
+/// at the rule's point (the midline or the bed), so a flank ray that passes through an
+/// opening never lands on the far side of the torso.
 fn first_hit(
     points: &[Point3<f64>],
     triangles: &[[u32; 3]],
     origin: &Point3<f64>,
     direction: &Vector3<f64>,
+    max_t: f64,
 ) -> Option<([u32; 3], [f64; 3])> {
     let mut best: Option<(f64, [u32; 3], [f64; 3])> = None;
     for t in triangles {
@@ -281,7 +311,7 @@ fn first_hit(
             continue;
         }
         let dist = e2.dot(&q) * inv;
-        if dist > 0.0 && best.is_none_or(|(d, _, _)| dist < d) {
+        if dist > 0.0 && dist <= max_t && best.is_none_or(|(d, _, _)| dist < d) {
             best = Some((dist, *t, [1.0 - u - v, u, v]));
         }
     }
@@ -397,6 +427,37 @@ mod tests {
             .orientation_prior
             .unwrap();
         assert!((prior.yaw_mean_rad.to_degrees() - 167.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_flank_ray_through_the_arm_opening_is_lowered_onto_the_flank() {
+        let (points, triangles) = slab();
+        // Open the left side (x = 0.15) above z = 0.045, as the arm crop does: the LUQ ray
+        // at half the chest side's height (0.05) now passes through the opening.
+        let open = |t: &[u32; 3]| {
+            t.iter()
+                .all(|&i| (points[i as usize].x - 0.15).abs() < 1e-9)
+                && t.iter().any(|&i| points[i as usize].z > 0.045)
+        };
+        let kept: Vec<[u32; 3]> = triangles.iter().copied().filter(|t| !open(t)).collect();
+        assert!(kept.len() < triangles.len());
+        let original: Vec<u32> = (0..points.len() as u32).collect();
+        let targets = place_exam_targets(&points, &kept, &original, &anatomy()).unwrap();
+        let luq = targets.iter().find(|t| t.name == "fast_luq").unwrap();
+        let luq = luq.position_on_model(&original, &points).unwrap();
+        // Lowered in 5 mm steps to 0.04, the first height with side surface, on the same
+        // line; not the far (right) side, which the ray meets through the opening first.
+        assert!(
+            (luq - Point3::new(0.15, 0.1 - 0.2 * 0.2, 0.04)).norm() < 1e-9,
+            "{luq}"
+        );
+        // The front targets do not move.
+        let sub = targets
+            .iter()
+            .find(|t| t.name == "fast_subxiphoid")
+            .unwrap();
+        let sub = sub.position_on_model(&original, &points).unwrap();
+        assert!((sub - Point3::new(0.0, 0.06, 0.2)).norm() < 1e-9, "{sub}");
     }
 
     #[test]
