@@ -5,4 +5,4 @@ mod rigid;
 mod triangle;
 
 pub use rigid::{RigidFit, RigidFitError, fit_rigid_weighted};
-pub use triangle::closest_on_triangle;
+pub use triangle::{closest_on_triangle, line_triangle};

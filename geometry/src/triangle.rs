@@ -1,7 +1,9 @@
-//! The closest point of a triangle to a point: distances to meshes (the console's
-//! clearance checks, the benchmarks' errors against the true skin).
+//! Triangle queries: the closest point of a triangle to a point (distances to meshes: the
+//! console's clearance checks, the benchmarks' errors against the true skin) and where a
+//! line crosses a triangle (the exam targets' rays onto the mean mesh, the landing's
+//! fallback onto the fitted surface where the cameras do not see the skin).
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 
 /// The point of triangle `abc` closest to `p` (Ericson, Real-Time Collision Detection,
 /// 5.1.5); degenerate triangles give a point on their edges.
@@ -57,4 +59,63 @@ pub fn closest_on_triangle(
     let v = vb / denom;
     let w = vc / denom;
     a + ab * v + ac * w
+}
+
+/// Where the line `origin + t direction` crosses triangle `abc` (Möller-Trumbore, either
+/// face): the line parameter `t` (any sign, in units of `direction`'s length) and the
+/// crossing's barycentric coordinates on `(a, b, c)`. `None` when the line misses the
+/// triangle, runs parallel to it, or the triangle is degenerate.
+pub fn line_triangle(
+    origin: &Point3<f64>,
+    direction: &Vector3<f64>,
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    c: &Point3<f64>,
+) -> Option<(f64, [f64; 3])> {
+    let e1 = b - a;
+    let e2 = c - a;
+    let p = direction.cross(&e2);
+    let det = e1.dot(&p);
+    if !det.is_finite() || det.abs() < 1e-18 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = origin - a;
+    let u = s.dot(&p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(&e1);
+    let v = direction.dot(&q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(&q) * inv;
+    t.is_finite().then_some((t, [1.0 - u - v, u, v]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_crosses_a_triangle_on_either_side_of_its_origin() {
+        let (a, b, c) = (
+            Point3::new(0.0, 0.0, 1.0),
+            Point3::new(1.0, 0.0, 1.0),
+            Point3::new(0.0, 1.0, 1.0),
+        );
+        let down = Vector3::new(0.0, 0.0, -1.0);
+        let (t, w) = line_triangle(&Point3::new(0.25, 0.25, 3.0), &down, &a, &b, &c).unwrap();
+        assert!((t - 2.0).abs() < 1e-12);
+        assert!((w[0] - 0.5).abs() < 1e-12 && (w[1] - 0.25).abs() < 1e-12);
+        // From below the triangle the crossing lies behind the origin.
+        let (t, _) = line_triangle(&Point3::new(0.25, 0.25, 0.0), &down, &a, &b, &c).unwrap();
+        assert!((t + 1.0).abs() < 1e-12);
+        // Outside the triangle, parallel to it, or on a degenerate one: no crossing.
+        assert!(line_triangle(&Point3::new(0.9, 0.9, 3.0), &down, &a, &b, &c).is_none());
+        let along = Vector3::new(1.0, 0.0, 0.0);
+        assert!(line_triangle(&Point3::new(0.0, 0.2, 1.0), &along, &a, &b, &c).is_none());
+        assert!(line_triangle(&Point3::new(0.1, 0.0, 3.0), &down, &a, &b, &a).is_none());
+    }
 }

@@ -254,6 +254,7 @@ async fn visit(
         plan_clearance_mm: None,
         true_clearance_mm: None,
         plan_hash: None,
+        hidden_patch_points: None,
         problem: None,
         outcome: Outcome::Refused,
     };
@@ -280,7 +281,9 @@ async fn visit(
     let job = {
         let (triangles, config) = (shape.triangles.clone(), config.clone());
         move || {
-            let surface = SurfaceCloud::new(&cloud_points, 0.02);
+            // The skin the arm hides from the cameras is taken from the fitted surface.
+            let surface =
+                SurfaceCloud::new(&cloud_points, 0.02).with_hidden_fill(&fitted, &triangles);
             let obstacles = ObstacleSet::new(&fitted, &triangles, &cloud_points, 0.005, 0.02);
             let mut reach = reach::IkReach::new(arm, state.joint_positions_rad);
             goal.plan(
@@ -308,6 +311,15 @@ async fn visit(
     let goal = isometry_from_pose(&planned.plan.robot_base_from_goal);
     report.plan_clearance_mm = Some(planned.summary.min_clearance_m * 1e3);
     report.plan_hash = Some(planned.summary.hash.to_string());
+    let hidden = planned.landing.hidden_points;
+    report.hidden_patch_points = Some(hidden);
+    if hidden > 0 {
+        writeln!(
+            out,
+            "{}: {hidden} of the landing patch's 9 points hidden from the cameras, taken from the fitted surface",
+            landmark.name
+        )?;
+    }
     if let Some(truth) = truth {
         if let Some((point, outward_true)) = truth.landmark(landmark) {
             report.position_error_mm = Some((goal.translation.vector - point.coords).norm() * 1e3);

@@ -44,6 +44,9 @@ pub struct TargetReport {
     pub true_clearance_mm: Option<f64>,
     /// The plan's hash the approval named.
     pub plan_hash: Option<String>,
+    /// How many of the landing patch's 9 points came from the fitted surface because the
+    /// cameras did not see the skin there (the arm in the way); 0 when all were seen.
+    pub hidden_patch_points: Option<usize>,
     /// Why the target was not reached (plan refused, robot fault), if it was not.
     pub problem: Option<String>,
     /// `reached`; `refused`: the console declined to plan it (no clear, reachable path

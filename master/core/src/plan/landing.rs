@@ -15,8 +15,20 @@
 //!
 //! The paper does not state `L`; the default 40 mm is the probe face's length, four voxels
 //! of the 10 mm cloud, the scale at which the probe actually sits on the skin.
+//!
+//! **Hidden skin.** The arm hovering at the last target's entry pose hides part of the
+//! patient from the cameras, often the next target's patch (the near-side lower BLUE
+//! point after the upper ones). A cloud given the fitted surface
+//! ([`SurfaceCloud::with_hidden_fill`]) takes a line probe that finds no cloud point from
+//! that surface instead (where the line crosses the fitted mesh within the probe depth),
+//! and the landing reports how many of its 9 patch points came from it
+//! ([`Landing::hidden_points`]). The fitted surface is the statistical model the tracker
+//! keeps on the visible skin, so it follows breathing there. Without it, a probe that
+//! finds no point counts as missing, and the target point falls back to the nearest cloud
+//! point within the search radius.
 
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use teleecho_geometry::line_triangle;
 
 use super::grid::Grid;
 use super::orientation::{BodyFrame, ProbeOrientation, probe_rotation};
@@ -25,11 +37,57 @@ use super::refusal::PlanRefusal;
 /// Fewest usable sub-planes (of 8) for a normal.
 const MIN_SUB_PLANES: usize = 5;
 
-/// The live point cloud indexed for neighbourhood queries, robot base frame, metres.
+/// The live point cloud indexed for neighbourhood queries, robot base frame, metres;
+/// optionally with the fitted surface that fills what the cameras do not see.
 #[derive(Debug, Clone)]
 pub struct SurfaceCloud {
     points_m: Vec<Point3<f64>>,
     grid: Option<Grid>,
+    fill: Option<FittedSurface>,
+}
+
+/// A triangle mesh (the fitted torso, robot base frame, metres) line probes fall back to.
+#[derive(Debug, Clone)]
+struct FittedSurface {
+    vertices_m: Vec<Point3<f64>>,
+    triangles: Vec<[u32; 3]>,
+}
+
+impl FittedSurface {
+    /// Where the line through `origin_m` along unit `direction` crosses the mesh within
+    /// `depth_m` of `origin_m`: the crossing nearest `origin_m`.
+    fn cross(
+        &self,
+        origin_m: &Point3<f64>,
+        direction: &Vector3<f64>,
+        depth_m: f64,
+    ) -> Option<Point3<f64>> {
+        let mut best: Option<f64> = None;
+        for t in &self.triangles {
+            let (Some(a), Some(b), Some(c)) = (
+                self.vertices_m.get(t[0] as usize),
+                self.vertices_m.get(t[1] as usize),
+                self.vertices_m.get(t[2] as usize),
+            ) else {
+                continue;
+            };
+            if let Some((along, _)) = line_triangle(origin_m, direction, a, b, c)
+                && along.abs() <= depth_m
+                && best.is_none_or(|b| along.abs() < b.abs())
+            {
+                best = Some(along);
+            }
+        }
+        best.map(|along| origin_m + direction * along)
+    }
+}
+
+/// A line probe's answer: the surface point, and whether it came from the fitted surface
+/// (the cloud had no point there).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Probed {
+    point_m: Point3<f64>,
+    hidden: bool,
 }
 
 impl SurfaceCloud {
@@ -41,7 +99,64 @@ impl SurfaceCloud {
             .copied()
             .collect();
         let grid = Grid::build(points_m.len(), cell_m, |i| (points_m[i], points_m[i]));
-        SurfaceCloud { points_m, grid }
+        SurfaceCloud {
+            points_m,
+            grid,
+            fill: None,
+        }
+    }
+
+    /// The same cloud, its line probes that find no point answered by the fitted surface
+    /// `vertices_m` / `triangles` (robot base frame, metres; see the module docs). Non-finite
+    /// vertices and triangles naming missing vertices are dropped.
+    pub fn with_hidden_fill(
+        mut self,
+        vertices_m: &[Point3<f64>],
+        triangles: &[[u32; 3]],
+    ) -> SurfaceCloud {
+        let finite = |i: u32| {
+            vertices_m
+                .get(i as usize)
+                .is_some_and(|p| p.coords.iter().all(|v| v.is_finite()))
+        };
+        let triangles: Vec<[u32; 3]> = triangles
+            .iter()
+            .filter(|t| t.iter().all(|&i| finite(i)))
+            .copied()
+            .collect();
+        self.fill = Some(FittedSurface {
+            vertices_m: vertices_m.to_vec(),
+            triangles,
+        });
+        self
+    }
+
+    /// A line probe (see [`SurfaceCloud::probe_line`]), answered by the fitted surface
+    /// where the cloud has no point and a fill is set.
+    fn probe(
+        &self,
+        origin_m: &Point3<f64>,
+        outward: &Vector3<f64>,
+        config: &LandingConfig,
+        depth_m: f64,
+    ) -> Option<Probed> {
+        if let Some(point_m) = self.probe_line(
+            origin_m,
+            outward,
+            config.probe_radius_m,
+            depth_m,
+            config.layer_band_m,
+        ) {
+            return Some(Probed {
+                point_m,
+                hidden: false,
+            });
+        }
+        let point_m = self.fill.as_ref()?.cross(origin_m, outward, depth_m)?;
+        Some(Probed {
+            point_m,
+            hidden: true,
+        })
     }
 
     /// The points kept.
@@ -162,6 +277,10 @@ pub struct Landing {
     pub outward_normal: Vector3<f64>,
     /// How many of the patch's 8 sub-planes gave the normal.
     pub sub_planes: usize,
+    /// How many of the patch's 9 points (the landing point and the 8 around it) came from
+    /// the fitted surface because the cameras did not see the skin there (0 without a fill;
+    /// see the module docs).
+    pub hidden_points: usize,
     /// The landing pose (`Plan.robot_base_from_goal`): probe tip on the skin.
     pub robot_base_from_goal: Isometry3<f64>,
     /// The entry pose: the landing pose moved `entry_clearance_m` back along the probe
@@ -169,26 +288,40 @@ pub struct Landing {
     pub robot_base_from_entry: Isometry3<f64>,
 }
 
+/// A patch-method normal: the outward unit normal, the sub-planes that gave it, and how
+/// many of the ring's 8 points came from the fitted surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PatchNormal {
+    /// The outward unit normal (`V_avg`), robot base frame.
+    pub outward: Vector3<f64>,
+    /// Sub-planes used, of 8.
+    pub sub_planes: usize,
+    /// Ring points taken from the fitted surface (hidden from the cameras), of 8.
+    pub hidden_ring_points: usize,
+}
+
 /// The patch-method outward normal at surface point `p0` (seed 000 II.B, see the module
-/// docs), starting from the guess `outward_guess`; with the number of sub-planes used.
+/// docs), starting from the guess `outward_guess`.
 pub fn patch_normal(
     cloud: &SurfaceCloud,
     p0: &Point3<f64>,
     outward_guess: &Vector3<f64>,
     config: &LandingConfig,
-) -> Result<(Vector3<f64>, usize), PlanRefusal> {
-    let mut normal = outward_guess
+) -> Result<PatchNormal, PlanRefusal> {
+    let outward = outward_guess
         .try_normalize(1e-9)
         .ok_or(PlanRefusal::InvalidInput(
             "the outward normal guess is zero or not finite",
         ))?;
-    let mut used = 0;
+    let mut patch = PatchNormal {
+        outward,
+        sub_planes: 0,
+        hidden_ring_points: 0,
+    };
     for _ in 0..=config.refinements {
-        let (n, count) = one_patch(cloud, p0, &normal, config)?;
-        normal = n;
-        used = count;
+        patch = one_patch(cloud, p0, &patch.outward, config)?;
     }
-    Ok((normal, used))
+    Ok(patch)
 }
 
 fn one_patch(
@@ -196,7 +329,7 @@ fn one_patch(
     p0: &Point3<f64>,
     outward: &Vector3<f64>,
     config: &LandingConfig,
-) -> Result<(Vector3<f64>, usize), PlanRefusal> {
+) -> Result<PatchNormal, PlanRefusal> {
     // A tangent basis (t1, t2) with t1 x t2 = outward, so the ring below runs
     // counter-clockwise seen from outside and its sub-plane normals point outward.
     let helper = if outward.x.abs() < 0.9 {
@@ -217,19 +350,15 @@ fn one_patch(
         (-h, h),
         (-h, 0.0),
     ];
-    let points: Vec<Option<Point3<f64>>> = ring
+    let probed: Vec<Option<Probed>> = ring
         .iter()
         .map(|(a, b)| {
             let origin = p0 + t1 * *a + t2 * *b;
-            cloud.probe_line(
-                &origin,
-                outward,
-                config.probe_radius_m,
-                config.probe_depth_m,
-                config.layer_band_m,
-            )
+            cloud.probe(&origin, outward, config, config.probe_depth_m)
         })
         .collect();
+    let hidden_ring_points = probed.iter().flatten().filter(|p| p.hidden).count();
+    let points: Vec<Option<Point3<f64>>> = probed.iter().map(|p| p.map(|p| p.point_m)).collect();
     let mut sum = Vector3::zeros();
     let mut used = 0;
     for i in 0..8 {
@@ -251,7 +380,11 @@ fn one_patch(
     let normal = sum
         .try_normalize(1e-9)
         .ok_or(PlanRefusal::NoNormal { sub_planes: used })?;
-    Ok((normal, used))
+    Ok(PatchNormal {
+        outward: normal,
+        sub_planes: used,
+        hidden_ring_points,
+    })
 }
 
 /// The landing for `target_m` (from the fitted model, robot base frame): the live surface
@@ -278,17 +411,25 @@ pub fn landing_pose(
     let off = PlanRefusal::OffSurface {
         search_radius_mm: config.search_radius_m * 1e3,
     };
+    // Under the target along the guess; where the cameras do not see it, the fitted
+    // surface there, or (without one) the nearest cloud point.
     let surface = cloud
-        .probe_line(
-            target_m,
-            &guess,
-            config.probe_radius_m,
-            config.search_radius_m,
-            config.layer_band_m,
-        )
-        .or_else(|| cloud.nearest_within(target_m, config.search_radius_m))
+        .probe(target_m, &guess, config, config.search_radius_m)
+        .or_else(|| {
+            if cloud.fill.is_some() {
+                return None;
+            }
+            let point_m = cloud.nearest_within(target_m, config.search_radius_m)?;
+            Some(Probed {
+                point_m,
+                hidden: false,
+            })
+        })
         .ok_or(off)?;
-    let (outward, sub_planes) = patch_normal(cloud, &surface, &guess, config)?;
+    let patch = patch_normal(cloud, &surface.point_m, &guess, config)?;
+    let (outward, sub_planes) = (patch.outward, patch.sub_planes);
+    let hidden_points = patch.hidden_ring_points + usize::from(surface.hidden);
+    let surface = surface.point_m;
     let rotation = probe_rotation(&-outward, body, orientation)?;
     let goal = Isometry3::from_parts(Translation3::from(surface.coords), rotation);
     // On the probe axis (the ambulance checks that), which is the normal unless a prior
@@ -302,6 +443,7 @@ pub fn landing_pose(
         surface_point_m: surface,
         outward_normal: outward,
         sub_planes,
+        hidden_points,
         robot_base_from_goal: goal,
         robot_base_from_entry: entry,
     })
@@ -365,7 +507,7 @@ mod tests {
             &LandingConfig::default(),
         )
         .expect("a landing");
-        assert_eq!(landing.sub_planes, 8);
+        assert_eq!((landing.sub_planes, landing.hidden_points), (8, 0));
         assert!(landing.outward_normal.angle(&truth) < 0.5f64.to_radians());
         // On the plane, under the target along the guess.
         let p = landing.surface_point_m;
@@ -380,14 +522,15 @@ mod tests {
     #[test]
     fn noise_is_averaged_out() {
         let cloud = SurfaceCloud::new(&tilted_plane(0.0, 0.0, 0.002), 0.02);
-        let (n, used) = patch_normal(
+        let patch = patch_normal(
             &cloud,
             &Point3::new(0.5, 0.0, 0.3),
             &Vector3::new(0.3, 0.0, 1.0),
             &LandingConfig::default(),
         )
         .expect("a normal");
-        assert_eq!(used, 8);
+        assert_eq!((patch.sub_planes, patch.hidden_ring_points), (8, 0));
+        let n = patch.outward;
         assert!(n.angle(&Vector3::z()) < 3f64.to_radians(), "{n:?}");
     }
 
@@ -428,5 +571,61 @@ mod tests {
             )
             .is_err()
         );
+    }
+
+    /// Two triangles covering the plane z = 0.3 + sx (x - 0.5) + sy y over the test cloud.
+    fn plane_mesh(sx: f64, sy: f64) -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
+        let z = |x: f64, y: f64| 0.3 + sx * (x - 0.5) + sy * y;
+        let corners = [(0.2, -0.3), (0.8, -0.3), (0.8, 0.3), (0.2, 0.3)];
+        let vertices = corners
+            .iter()
+            .map(|&(x, y)| Point3::new(x, y, z(x, y)))
+            .collect();
+        (vertices, vec![[0, 1, 2], [0, 2, 3]])
+    }
+
+    #[test]
+    fn skin_hidden_from_the_cameras_is_filled_from_the_fitted_surface() {
+        let (sx, sy) = (0.3, -0.2);
+        let truth = Vector3::new(-sx, -sy, 1.0).normalize();
+        // The arm's shadow: no cloud within 35 mm of the target (x 0.5, y 0).
+        let holed: Vec<Point3<f64>> = tilted_plane(sx, sy, 0.0)
+            .into_iter()
+            .filter(|p| ((p.x - 0.5).powi(2) + p.y.powi(2)).sqrt() > 0.035)
+            .collect();
+        let target = Point3::new(0.5, 0.0, 0.35);
+        let land = |cloud: &SurfaceCloud| {
+            landing_pose(
+                cloud,
+                &target,
+                &Vector3::z(),
+                &body(),
+                &ProbeOrientation::default(),
+                &LandingConfig::default(),
+            )
+        };
+        // Cloud alone: the landing point snaps to the hole's edge and the patch is cut.
+        let bare = SurfaceCloud::new(&holed, 0.02);
+        assert!(matches!(land(&bare), Err(PlanRefusal::NoNormal { .. })));
+        // With the fitted surface: the point under the target and the ring from it.
+        let (vertices, triangles) = plane_mesh(sx, sy);
+        let filled = SurfaceCloud::new(&holed, 0.02).with_hidden_fill(&vertices, &triangles);
+        let landing = land(&filled).expect("a landing on the filled patch");
+        assert_eq!(landing.sub_planes, 8);
+        assert!(landing.hidden_points >= 5, "{landing:?}");
+        assert!(landing.outward_normal.angle(&truth) < 0.5f64.to_radians());
+        let p = landing.surface_point_m;
+        assert!((p.x - 0.5).abs() < 0.01 && p.y.abs() < 0.01, "{p}");
+        assert!((p.z - (0.3 + sx * (p.x - 0.5) + sy * p.y)).abs() < 1e-6);
+        // Where the cloud sees the skin, the fill changes nothing.
+        let full = SurfaceCloud::new(&tilted_plane(sx, sy, 0.0), 0.02);
+        let seen = land(&full).expect("a landing");
+        let seen_filled =
+            land(&full.clone().with_hidden_fill(&vertices, &triangles)).expect("a landing");
+        assert_eq!(seen, seen_filled);
+        // A fill of nothing but broken triangles fills nothing.
+        let broken = SurfaceCloud::new(&holed, 0.02)
+            .with_hidden_fill(&[Point3::new(f64::NAN, 0.0, 0.0)], &[[0, 0, 0], [0, 1, 7]]);
+        assert!(land(&broken).is_err());
     }
 }

@@ -32,6 +32,7 @@
 //! | `cardiac_a4c` | cardiac | apical four-chamber: the apex, 5th intercostal space lateral to the mid-clavicular line: xiphoid level, `0.55 W` left, from above |
 
 use nalgebra::{Point3, Vector3};
+use teleecho_geometry::line_triangle;
 
 use super::landmarks::{
     AnatomicalLandmarks, LandmarkError, ModelLandmark, OrientationPrior, Protocol,
@@ -292,27 +293,11 @@ fn first_hit(
         ) else {
             continue;
         };
-        let e1 = b - a;
-        let e2 = c - a;
-        let p = direction.cross(&e2);
-        let det = e1.dot(&p);
-        if det.abs() < 1e-18 {
+        let Some((dist, w)) = line_triangle(origin, direction, a, b, c) else {
             continue;
-        }
-        let inv = 1.0 / det;
-        let s = origin - a;
-        let u = s.dot(&p) * inv;
-        if !(0.0..=1.0).contains(&u) {
-            continue;
-        }
-        let q = s.cross(&e1);
-        let v = direction.dot(&q) * inv;
-        if v < 0.0 || u + v > 1.0 {
-            continue;
-        }
-        let dist = e2.dot(&q) * inv;
+        };
         if dist > 0.0 && dist <= max_t && best.is_none_or(|(d, _, _)| dist < d) {
-            best = Some((dist, *t, [1.0 - u - v, u, v]));
+            best = Some((dist, *t, w));
         }
     }
     best.map(|(_, t, w)| (t, w))
