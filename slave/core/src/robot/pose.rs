@@ -1,29 +1,8 @@
-//! Conversions between the wire [`Pose`] and nalgebra's [`Isometry3`], and the small pose
-//! arithmetic the controller needs.
+//! The wire-pose conversions (shared with the console, `teleecho_geometry`) and the small
+//! pose arithmetic the controller needs.
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use teleecho_protocol::Pose;
-
-/// A wire pose as an isometry. The protocol validated the quaternion as unit; it is
-/// renormalised anyway so rounding never accumulates.
-pub fn isometry_from_pose(pose: &Pose) -> Isometry3<f64> {
-    let [x, y, z] = pose.translation_m;
-    let [qx, qy, qz, qw] = pose.rotation_xyzw;
-    Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
-    )
-}
-
-/// An isometry as a wire pose.
-pub fn pose_from_isometry(isometry: &Isometry3<f64>) -> Pose {
-    let t = isometry.translation.vector;
-    let q = isometry.rotation.quaternion();
-    Pose {
-        translation_m: [t.x, t.y, t.z],
-        rotation_xyzw: [q.i, q.j, q.k, q.w],
-    }
-}
+use nalgebra::{Isometry3, Vector3};
+pub use teleecho_geometry::{isometry_from_pose, pose_from_isometry};
 
 /// The probe axis (the pose's z axis) in the parent frame.
 pub fn probe_axis(pose: &Isometry3<f64>) -> Vector3<f64> {
@@ -47,6 +26,7 @@ pub fn along_axis(pose: &Isometry3<f64>, distance_m: f64) -> Isometry3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use teleecho_protocol::Pose;
 
     #[test]
     fn wire_round_trip_keeps_the_pose() {
