@@ -233,7 +233,14 @@ pub struct LinkedRig {
     pub link: crate::sim::SimLink,
     /// The robot side.
     pub rig: Rig,
+    /// How long the controller's events take to reach the ambulance core, seconds (0:
+    /// within the tick). The agent's core task reads them from a queue when it gets to
+    /// it, while requests reach the loop within a tick: with a lag, a report made before
+    /// the loop handled a request can reach the core after the request went out.
+    pub report_lag_s: f64,
     forwarded: usize,
+    /// How many of the rig's events the core has been given.
+    reported: usize,
     offset_s: f64,
 }
 
@@ -246,10 +253,13 @@ impl LinkedRig {
     /// The rig behind an already connected `link`.
     pub fn with_link(rig: Rig, link: crate::sim::SimLink) -> LinkedRig {
         let offset_s = link.elapsed().as_secs_f64() - rig.now_s;
+        let reported = rig.events.len();
         let mut linked = LinkedRig {
             link,
             rig,
+            report_lag_s: 0.0,
             forwarded: 0,
+            reported,
             offset_s,
         };
         linked.tick();
@@ -271,9 +281,13 @@ impl LinkedRig {
             self.rig.request(request);
         }
         self.rig.link_alive = self.link.slave.commander_alive();
-        let seen = self.rig.events.len();
+        let tick_s = self.rig.now_s;
         self.rig.tick();
-        for (_, event) in &self.rig.events[seen..] {
+        // Half a tick of slack: event times are sums of 1 ms steps.
+        while let Some((at_s, event)) = self.rig.events.get(self.reported)
+            && *at_s + self.report_lag_s <= tick_s + 0.0005
+        {
+            self.reported += 1;
             self.link.slave.on_controller_event(now, event);
         }
         {

@@ -369,6 +369,62 @@ fn a_hold_in_contact_keeps_the_force_and_the_status_says_contact() {
     );
 }
 
+/// Modes in which the arm is at rest (what the console's retraction wait looks for).
+fn at_rest(mode: RobotMode) -> bool {
+    matches!(
+        mode,
+        RobotMode::Holding | RobotMode::Fault | RobotMode::EStop | RobotMode::Idle
+    )
+}
+
+#[test]
+fn a_mode_reported_before_the_loop_saw_the_retract_never_passes_for_its_outcome() {
+    let mut linked = LinkedRig::new(rig());
+    landed(&mut linked);
+    // The loop's reports reach the core 50 ms late (a busy core task), its requests at
+    // once: the order the agent's two queues allow.
+    linked.report_lag_s = 0.05;
+    // The machine stalls in contact: the loop faults, retracts by itself and ends in Fault.
+    let limit = linked.rig.controller.config().limits.overruns_in_row_fault;
+    linked.rig.skip_ticks = limit + 5;
+    linked
+        .run_until(10.0, |l| l.rig.controller.mode() == RobotMode::Fault)
+        .expect("the fault's retraction ends");
+    // The console's retraction crosses the loop's `Fault` report on its way to the core.
+    let seq = linked
+        .link
+        .act(|s, _| {
+            s.command(CommandBody::ModeRequest(ModeRequest {
+                mode: RequestedMode::Retract,
+            }))
+        })
+        .expect("command");
+    answer_to(&mut linked, seq).expect("accepted");
+    let acked = linked
+        .link
+        .master_events
+        .iter()
+        .position(|(_, e)| matches!(e, MasterEvent::Acked { seq: s, .. } if *s == seq))
+        .expect("acked");
+    let first_at_rest = |l: &LinkedRig| {
+        l.link.master_events[acked..]
+            .iter()
+            .find_map(|(_, e)| match e {
+                MasterEvent::Status(status) if at_rest(status.mode) => Some(status.mode),
+                _ => None,
+            })
+    };
+    linked
+        .run_until(LIMIT_S, |l| first_at_rest(l).is_some())
+        .expect("an at-rest status");
+    linked.run_for(1.0);
+    // The loop took the request from Fault to a plain hold. The first status the console
+    // can take for the retraction's outcome says so; the loop's earlier `Fault`, reported
+    // before it saw the request, used to arrive after the Ack and pass for it.
+    assert_eq!(linked.rig.controller.mode(), RobotMode::Holding);
+    assert_eq!(first_at_rest(&linked), Some(RobotMode::Holding));
+}
+
 #[test]
 fn an_estop_from_the_console_latches_until_the_console_clears_it() {
     let mut linked = LinkedRig::new(rig());

@@ -711,3 +711,85 @@ fn sessions_beyond_the_limit_are_refused() {
     assert!(answered(SessionId(11), false), "the third is refused");
     assert!(link.master.is_established(), "the console is unaffected");
 }
+
+#[test]
+fn a_mode_the_loop_reported_before_it_saw_a_request_is_not_the_status() {
+    use teleecho_protocol::{ModeRequest, RequestedMode, RobotMode};
+    use teleecho_slave_core::robot::ControllerEvent;
+
+    let mut link = SimLink::connected();
+    let seq = link
+        .act(|s, _| {
+            s.command(CommandBody::ModeRequest(ModeRequest {
+                mode: RequestedMode::Retract,
+            }))
+        })
+        .expect("command");
+    link.run_until_event(
+        LIMIT,
+        |e| matches!(e, MasterEvent::Acked { seq: s, .. } if *s == seq),
+    )
+    .expect("acked");
+    assert_eq!(link.exec.len(), 1, "{:?}", link.exec);
+    let status_now = |link: &SimLink| link.slave.status(link.now).mode;
+    assert_eq!(status_now(&link), RobotMode::Retracting);
+    // The loop's report from before it took the retraction reaches the core only now.
+    let stale = ControllerEvent::ModeChanged {
+        mode: RobotMode::Fault,
+        requests_handled: 0,
+    };
+    link.slave.on_controller_event(link.now, &stale);
+    link.pump_now();
+    assert_eq!(status_now(&link), RobotMode::Retracting, "a stale report");
+    // Its report having handled it is the status.
+    let handled = ControllerEvent::ModeChanged {
+        mode: RobotMode::Holding,
+        requests_handled: 1,
+    };
+    link.slave.on_controller_event(link.now, &handled);
+    link.pump_now();
+    assert_eq!(status_now(&link), RobotMode::Holding);
+    link.run_for(ms(100));
+    let after_ack: Vec<RobotMode> = link
+        .master_events
+        .iter()
+        .skip_while(|(_, e)| !matches!(e, MasterEvent::Acked { seq: s, .. } if *s == seq))
+        .filter_map(|(_, e)| match e {
+            MasterEvent::Status(status) => Some(status.mode),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        !after_ack.contains(&RobotMode::Fault),
+        "the console heard the stale mode: {after_ack:?}"
+    );
+    assert_eq!(after_ack.last(), Some(&RobotMode::Holding));
+}
+
+#[test]
+fn a_request_the_loop_never_got_does_not_hold_back_its_later_reports() {
+    use teleecho_protocol::{ModeRequest, RequestedMode, RobotMode};
+    use teleecho_slave_core::robot::ControllerEvent;
+
+    let mut link = SimLink::connected();
+    let seq = link
+        .act(|s, _| {
+            s.command(CommandBody::ModeRequest(ModeRequest {
+                mode: RequestedMode::Hold,
+            }))
+        })
+        .expect("command");
+    link.run_until_event(
+        LIMIT,
+        |e| matches!(e, MasterEvent::Acked { seq: s, .. } if *s == seq),
+    )
+    .expect("acked");
+    // The loop's inbox was full: the shell says so, and the loop's reports count again.
+    link.slave.exec_undelivered();
+    let report = ControllerEvent::ModeChanged {
+        mode: RobotMode::Idle,
+        requests_handled: 0,
+    };
+    link.slave.on_controller_event(link.now, &report);
+    assert_eq!(link.slave.status(link.now).mode, RobotMode::Idle);
+}

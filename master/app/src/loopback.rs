@@ -394,7 +394,11 @@ async fn hold_contact(
 /// Asks the ambulance to retract and waits until the arm is at rest; returns the mode it
 /// rests in (`Holding` at the entry pose, `Fault` after a fault's own retraction). Only
 /// statuses sent after the request's acknowledgement count, so none from before it can
-/// pass for its outcome.
+/// pass for its outcome; and the ambulance's status after the acknowledgement says
+/// `Retracting` until its robot loop reports its mode having handled the retraction (a
+/// mode the loop reported earlier, even one that reaches the supervisor later, is left
+/// out: see `teleecho_slave_core::SlaveCore`), so the first at-rest status is this
+/// retraction's outcome.
 async fn retract(
     console: &mut crate::Console,
     outcome: &mut LandingOutcome,

@@ -409,7 +409,9 @@ fn flush(
             other => info!(request = ?other, "to the robot loop"),
         }
         // The robot loop gets its own bounded queue; monitors and tests may tap a copy.
-        robot_loop.send(ToRobot::Exec(request.clone()));
+        if !robot_loop.send(ToRobot::Exec(request.clone())) {
+            core.exec_undelivered();
+        }
         let _ = exec.send(request);
     }
 }

@@ -9,7 +9,7 @@ use teleecho_protocol::{
     Ack, Command, DecodeError, Fault, FaultCode, Hello, HelloAck, HelloReject, Message, Nack,
     RejectReason, Role, SessionNonce, Status,
 };
-use tracing::{info, warn};
+use tracing::{debug, info, warn};
 
 use crate::config::SlaveConfig;
 use crate::exec::ExecRequest;
@@ -77,6 +77,16 @@ struct Session {
 /// [`SlaveCore::handle_timeout`]. Outputs: [`SlaveCore::poll_outgoing`] for the network,
 /// [`SlaveCore::poll_exec`] for the robot loop, [`SlaveCore::poll_timeout`] for when to call
 /// back. At most one console is in command; observers watch.
+///
+/// The robot loop's reports ([`SlaveCore::on_controller_event`]) and the requests it is sent
+/// travel on separate queues, so a report may arrive after further requests went out. A
+/// mode report that predates a request sent (fewer
+/// [`requests_handled`](ControllerEvent::ModeChanged::requests_handled) than requests sent)
+/// is not applied: the status keeps the mode the supervisor assumed for that request (a
+/// retraction is `Retracting`) until the loop reports its mode having handled it. So a
+/// status sent after a command's Ack never reports a mode the loop was in before it saw the
+/// command's request, and a console waiting for a retraction's end cannot take the end of
+/// an earlier motion (or the confirmation of an earlier request) for it.
 #[derive(Debug)]
 pub struct SlaveCore {
     config: SlaveConfig,
@@ -86,6 +96,9 @@ pub struct SlaveCore {
     supervisor: Supervisor,
     outbox: VecDeque<Outgoing>,
     exec: VecDeque<ExecRequest>,
+    /// Requests the shell took from [`SlaveCore::poll_exec`] and did not report
+    /// undelivered; with those still queued in `exec`, the requests sent to the robot loop.
+    exec_polled: u64,
     next_status_at: Instant,
 }
 
@@ -103,6 +116,7 @@ impl SlaveCore {
             supervisor,
             outbox: VecDeque::new(),
             exec: VecDeque::new(),
+            exec_polled: 0,
         }
     }
 
@@ -257,9 +271,24 @@ impl SlaveCore {
         self.outbox.pop_front()
     }
 
-    /// The next request for the robot loop.
+    /// The next request for the robot loop. The shell hands every request to the loop's
+    /// controller in this order, or reports it with [`SlaveCore::exec_undelivered`].
     pub fn poll_exec(&mut self) -> Option<ExecRequest> {
-        self.exec.pop_front()
+        let request = self.exec.pop_front()?;
+        self.exec_polled += 1;
+        Some(request)
+    }
+
+    /// The shell could not hand the request it last polled to the robot loop (its inbox
+    /// was full). Without this, every later mode report would look older than the request
+    /// the loop never got, and the status would stop following the loop.
+    pub fn exec_undelivered(&mut self) {
+        self.exec_polled = self.exec_polled.saturating_sub(1);
+    }
+
+    /// Requests sent towards the robot loop so far: handed to the shell, or queued for it.
+    fn requests_sent(&self) -> u64 {
+        self.exec_polled + self.exec.len() as u64
     }
 
     /// Sends a telemetry message (robot state, wrench, fault) to every established session.
@@ -309,8 +338,24 @@ impl SlaveCore {
     }
 
     /// Something happened in the robot loop: the supervisor learns the real mode and
-    /// which plans ended, and every session hears faults and refusals at once.
+    /// which plans ended, and every session hears faults and refusals at once. A mode the
+    /// loop reported before it handled every request sent is stale and left out (see
+    /// [`SlaveCore`]).
     pub fn on_controller_event(&mut self, now: Instant, event: &ControllerEvent) {
+        if let ControllerEvent::ModeChanged {
+            mode,
+            requests_handled,
+        } = event
+        {
+            let sent = self.requests_sent();
+            if *requests_handled < sent {
+                debug!(
+                    ?mode,
+                    requests_handled, sent, "mode reported before the latest request; ignored"
+                );
+                return;
+            }
+        }
         self.supervisor.on_controller_event(event);
         let at_us = self.link_time_us(now);
         match event {

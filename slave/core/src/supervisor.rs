@@ -175,7 +175,7 @@ impl Supervisor {
     /// What the robot loop reported: its real mode, and plans it refused or ended.
     pub fn on_controller_event(&mut self, event: &ControllerEvent) {
         match event {
-            ControllerEvent::ModeChanged { mode } => {
+            ControllerEvent::ModeChanged { mode, .. } => {
                 if self.estop_reason.is_none() {
                     self.mode = *mode;
                 }

@@ -224,6 +224,9 @@ pub struct Controller {
     /// The loop's own watchdog tripped (the core task's pulses stopped); fresh pulses
     /// clear it.
     watchdog_tripped: bool,
+    /// Requests handled since the controller was made (see
+    /// [`ControllerEvent::ModeChanged::requests_handled`]).
+    requests_handled: u64,
     events: VecDeque<ControllerEvent>,
 }
 
@@ -265,6 +268,7 @@ impl Controller {
             scan_origin: None,
             max_depth_m: None,
             watchdog_tripped: false,
+            requests_handled: 0,
             events: VecDeque::new(),
         }
     }
@@ -324,12 +328,17 @@ impl Controller {
     /// even when the request left it as it was (a retraction that had already ended, a hold
     /// while pressing, a refused plan): the supervisor assumes the mode a request asks for
     /// until the loop answers, and without an answer its status would keep that guess.
+    /// Every mode reported from here on counts this request as handled, so the supervisor
+    /// can tell them from reports made before the loop saw it.
     pub fn handle(&mut self, now_s: f64, request: ExecRequest) {
+        self.requests_handled += 1;
         let before = self.mode();
         self.apply(now_s, request);
         if self.mode() == before {
-            self.events
-                .push_back(ControllerEvent::ModeChanged { mode: before });
+            self.events.push_back(ControllerEvent::ModeChanged {
+                mode: before,
+                requests_handled: self.requests_handled,
+            });
         }
     }
 
@@ -1177,8 +1186,10 @@ impl Controller {
             self.hold = self.shaper.as_ref().map(|s| *s.pose());
         }
         if phase.mode() != before {
-            self.events
-                .push_back(ControllerEvent::ModeChanged { mode: phase.mode() });
+            self.events.push_back(ControllerEvent::ModeChanged {
+                mode: phase.mode(),
+                requests_handled: self.requests_handled,
+            });
         }
     }
 }

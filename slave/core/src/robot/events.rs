@@ -12,6 +12,12 @@ pub enum ControllerEvent {
     ModeChanged {
         /// The mode now.
         mode: RobotMode,
+        /// How many requests the controller had handled when it reported this mode,
+        /// counting the one being handled. The reports travel back on their own queue, so
+        /// a report can reach the supervisor after it sent further requests: one with
+        /// fewer requests handled than were sent predates some of them and says nothing
+        /// about their outcome.
+        requests_handled: u64,
     },
     /// A limit was breached or a sensor failed; `detail` says what was done about it.
     Fault {
