@@ -141,7 +141,15 @@ impl Supervisor {
         self.link_lost = true;
         self.stop_plans();
         if self.estop_reason.is_none() {
-            self.mode = RobotMode::Holding;
+            // What the loop does (until it reports): in contact it retracts, and a
+            // retraction goes on. Never an at-rest guess for an arm that still moves.
+            self.mode = match self.mode {
+                RobotMode::Approaching
+                | RobotMode::Contact
+                | RobotMode::Scanning
+                | RobotMode::Retracting => RobotMode::Retracting,
+                _ => RobotMode::Holding,
+            };
         }
         exec.push_back(ExecRequest::LinkLost);
     }
