@@ -1,5 +1,7 @@
 //! `teleecho-slave`: the ambulance agent. See `teleecho-slave --help`.
 
+use std::io::IsTerminal;
+
 use clap::Parser;
 use teleecho_slave::Agent;
 use teleecho_slave::cli::{SlaveArgs, SlaveTool};
@@ -10,20 +12,10 @@ async fn main() -> anyhow::Result<()> {
     let mut args = SlaveArgs::parse();
     if let Some(SlaveTool::Bench { what }) = args.command.take() {
         // The report goes to stdout; logs (warnings only by default) to stderr.
-        tracing_subscriber::fmt()
-            .with_writer(std::io::stderr)
-            .with_env_filter(
-                tracing_subscriber::EnvFilter::try_from_default_env()
-                    .unwrap_or_else(|_| "warn".into()),
-            )
-            .init();
+        init_logging("warn");
         return teleecho_slave::bench::run(what, &mut std::io::stdout()).await;
     }
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
-        )
-        .init();
+    init_logging("info");
     let resolved = args.resolve()?;
     if resolved.options.data_plane.is_none() {
         warn!("no --zenoh-listen or --zenoh-connect: telemetry stays on the control link only");
@@ -34,4 +26,17 @@ async fn main() -> anyhow::Result<()> {
     info!("shutting down");
     agent.shutdown().await;
     Ok(())
+}
+
+/// Logs to stderr, filtered by `RUST_LOG` or else `default_filter`; colour codes only for a
+/// person at a terminal, not in a log file or a test's captured output.
+fn init_logging(default_filter: &str) {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| default_filter.into()),
+        )
+        .init();
 }
