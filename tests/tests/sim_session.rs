@@ -712,24 +712,27 @@ fn sessions_beyond_the_limit_are_refused() {
     assert!(link.master.is_established(), "the console is unaffected");
 }
 
-#[test]
-fn a_mode_the_loop_reported_before_it_saw_a_request_is_not_the_status() {
-    use teleecho_protocol::{ModeRequest, RequestedMode, RobotMode};
-    use teleecho_slave_core::robot::ControllerEvent;
-
-    let mut link = SimLink::connected();
+/// Sends a mode request from the console and runs until its Ack; returns its sequence.
+fn mode_request_acked(link: &mut SimLink, mode: teleecho_protocol::RequestedMode) -> u64 {
+    use teleecho_protocol::ModeRequest;
     let seq = link
-        .act(|s, _| {
-            s.command(CommandBody::ModeRequest(ModeRequest {
-                mode: RequestedMode::Retract,
-            }))
-        })
+        .act(|s, _| s.command(CommandBody::ModeRequest(ModeRequest { mode })))
         .expect("command");
     link.run_until_event(
         LIMIT,
         |e| matches!(e, MasterEvent::Acked { seq: s, .. } if *s == seq),
     )
     .expect("acked");
+    seq
+}
+
+#[test]
+fn a_mode_the_loop_reported_before_it_saw_a_request_is_not_the_status() {
+    use teleecho_protocol::{RequestedMode, RobotMode};
+    use teleecho_slave_core::robot::ControllerEvent;
+
+    let mut link = SimLink::connected();
+    let seq = mode_request_acked(&mut link, RequestedMode::Retract);
     assert_eq!(link.exec.len(), 1, "{:?}", link.exec);
     let status_now = |link: &SimLink| link.slave.status(link.now).mode;
     assert_eq!(status_now(&link), RobotMode::Retracting);
@@ -768,22 +771,11 @@ fn a_mode_the_loop_reported_before_it_saw_a_request_is_not_the_status() {
 
 #[test]
 fn a_request_the_loop_never_got_does_not_hold_back_its_later_reports() {
-    use teleecho_protocol::{ModeRequest, RequestedMode, RobotMode};
+    use teleecho_protocol::{RequestedMode, RobotMode};
     use teleecho_slave_core::robot::ControllerEvent;
 
     let mut link = SimLink::connected();
-    let seq = link
-        .act(|s, _| {
-            s.command(CommandBody::ModeRequest(ModeRequest {
-                mode: RequestedMode::Hold,
-            }))
-        })
-        .expect("command");
-    link.run_until_event(
-        LIMIT,
-        |e| matches!(e, MasterEvent::Acked { seq: s, .. } if *s == seq),
-    )
-    .expect("acked");
+    mode_request_acked(&mut link, RequestedMode::Hold);
     // The loop's inbox was full: the shell says so, and the loop's reports count again.
     link.slave.exec_undelivered();
     let report = ControllerEvent::ModeChanged {
