@@ -82,6 +82,12 @@ fn options() -> FitOptions {
             "stride" => o.icp.stride = v as usize,
             "offsets" => o.offsets.enabled = v != 0.0,
             "smoothing" => o.offsets.smoothing = v,
+            // 0: acquire from the mean's length only (no length hypotheses).
+            "length_hypotheses" => {
+                if v == 0.0 {
+                    o.acquire_length_sd.clear();
+                }
+            }
             _ => panic!("unknown option {name}"),
         }
     }

@@ -31,8 +31,19 @@ pub struct FitOptions {
     /// Acquisition: one rigid ICP iteration per gate (metres), coarse to fine, per
     /// initial candidate.
     pub acquire_gates_m: Vec<f64>,
-    /// Acquisition: ICP + shape iterations after the best candidate is chosen.
+    /// Acquisition: ICP + shape iterations after the best candidate is chosen, per
+    /// length hypothesis.
     pub acquire_shape_iterations: usize,
+    /// Acquisition: the torso lengths the shape iterations start from, one hypothesis
+    /// each, as steps (standard deviations) along the direction in shape space that
+    /// lengthens the torso most; the hypothesis whose fit has the lowest RMS residual
+    /// wins. The shape update sees the length only weakly (it moves vertices along their
+    /// normals, and a torso too short or too long still lies on the skin), so a fit keeps
+    /// much of the length it starts with. Empty: the mean's length only.
+    pub acquire_length_sd: Vec<f64>,
+    /// Acquisition: after the lengths above, the best one's neighbours this far either
+    /// side (standard deviations) are tried too; 0: not.
+    pub acquire_length_refine_sd: f64,
     /// Tracking: rigid ICP iterations per frame.
     pub track_rigid_iterations: usize,
     /// Tracking: shape updates per frame.
@@ -42,7 +53,9 @@ pub struct FitOptions {
 }
 
 impl Default for FitOptions {
-    /// Acquisition with gates from 120 to 15 mm and 15 shape iterations; tracking with 2
+    /// Acquisition with gates from 120 to 15 mm, then 15 shape iterations from each of 7
+    /// torso lengths (-3 to +3 sd along the length direction in steps of 1, then the best
+    /// one's neighbours at ±0.5); tracking with 2
     /// ICP and 1 shape iterations per frame at a 25 mm gate.
     fn default() -> Self {
         FitOptions {
@@ -55,6 +68,8 @@ impl Default for FitOptions {
                 0.12, 0.09, 0.07, 0.06, 0.05, 0.04, 0.035, 0.03, 0.025, 0.02, 0.02, 0.015, 0.015,
             ],
             acquire_shape_iterations: 15,
+            acquire_length_sd: (-3..=3).map(f64::from).collect(),
+            acquire_length_refine_sd: 0.5,
             track_rigid_iterations: 2,
             track_shape_iterations: 1,
             refine_gate_m: 0.025,
@@ -318,18 +333,101 @@ pub(crate) fn acquire(
             best = Some((inliers, state));
         }
     }
-    let Some((_, mut state)) = best else {
+    let Some((_, rigid)) = best else {
         return Err(last_error.unwrap_or(FitError::TooFewCorrespondences {
             found: 0,
             needed: 6,
         }));
     };
+    let mut state = best_length(model, cache, cloud, rigid, options, pairs)?;
+    state.update_offsets(cache, cloud, options);
+    Ok(state)
+}
+
+/// Where a length hypothesis' fit counts: at least this share of the most inliers any
+/// hypothesis found (a fit that slid off the torso can match a small patch well).
+const MIN_HYPOTHESIS_INLIER_SHARE: f64 = 0.9;
+
+/// One length hypothesis: `rigid` moved `sd` along the length direction, then the
+/// acquisition's shape iterations; its residuals at the refinement gate.
+fn length_hypothesis(
+    model: &ShapeModel,
+    cache: &ModelCache,
+    cloud: &mut PreparedCloud,
+    rigid: &State,
+    sd: f64,
+    options: &FitOptions,
+    pairs: &mut Vec<Pair>,
+) -> Result<(Residuals, State), FitError> {
+    let mut state = rigid.clone();
+    if let Some(step) = &cache.length_step {
+        for (l, s) in state.params.iter_mut().zip(step) {
+            *l += sd * s;
+        }
+        state.refresh(model)?;
+    }
     for _ in 0..options.acquire_shape_iterations {
         state.icp_iteration(cloud, &options.icp, options.refine_gate_m, pairs)?;
         state.shape_iteration(model, cache, cloud, options, options.refine_gate_m)?;
     }
-    state.update_offsets(cache, cloud, options);
-    Ok(state)
+    let residuals = state.correspond(cloud, &options.icp, options.refine_gate_m, pairs);
+    Ok((residuals, state))
+}
+
+/// The shape iterations from each length of `options.acquire_length_sd`, then from the
+/// best one's two neighbours `options.acquire_length_refine_sd` either side; the fit with
+/// the lowest RMS residual at the refinement gate among those with nearly the most
+/// inliers.
+fn best_length(
+    model: &ShapeModel,
+    cache: &ModelCache,
+    cloud: &mut PreparedCloud,
+    rigid: State,
+    options: &FitOptions,
+    pairs: &mut Vec<Pair>,
+) -> Result<State, FitError> {
+    let grid: &[f64] = match cache.length_step {
+        Some(_) if !options.acquire_length_sd.is_empty() => &options.acquire_length_sd,
+        _ => &[0.0],
+    };
+    let mut fits: Vec<(f64, Residuals, State)> = Vec::with_capacity(grid.len() + 2);
+    let mut last_error = None;
+    let mut run = |sd: f64, fits: &mut Vec<(f64, Residuals, State)>| match length_hypothesis(
+        model, cache, cloud, &rigid, sd, options, pairs,
+    ) {
+        Ok((r, state)) => fits.push((sd, r, state)),
+        Err(e) => last_error = Some(e),
+    };
+    for &sd in grid {
+        run(sd, &mut fits);
+    }
+    let best = |fits: &[(f64, Residuals, State)]| {
+        let most = fits.iter().map(|(_, r, _)| r.inliers).max().unwrap_or(0);
+        let least = (MIN_HYPOTHESIS_INLIER_SHARE * most as f64).ceil() as usize;
+        fits.iter()
+            .enumerate()
+            .filter(|(_, (_, r, _))| r.inliers >= least && r.rms_m.is_finite())
+            .min_by(|a, b| a.1.1.rms_m.total_cmp(&b.1.1.rms_m))
+            .map(|(k, _)| k)
+    };
+    let refine = options.acquire_length_refine_sd;
+    if grid.len() > 1 && refine > 0.0 {
+        if let Some(k) = best(&fits) {
+            let centre = fits[k].0;
+            for sd in [centre - refine, centre + refine] {
+                if !fits.iter().any(|f| (f.0 - sd).abs() < 1e-9) {
+                    run(sd, &mut fits);
+                }
+            }
+        }
+    }
+    match best(&fits) {
+        Some(k) => Ok(fits.swap_remove(k).2),
+        None => Err(last_error.unwrap_or(FitError::TooFewCorrespondences {
+            found: 0,
+            needed: 6,
+        })),
+    }
 }
 
 /// The tracker's per-frame refinement, warm-started from `state`.

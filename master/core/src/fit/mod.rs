@@ -16,9 +16,12 @@
 //!    test and Tukey weights (bed edges, arms, the robot arm).
 //! 4. Shape update by normal shooting on the front, Procrustes
 //!    (`teleecho_geometry::fit_rigid_weighted`), weighted projection with the model's
-//!    prior, clamp to ±3 sd, synthesis; alternated with ICP. Then a smoothed local
-//!    offset along the normal where the cameras see the skin ([`OffsetOptions`]), for what
-//!    the modes cannot express.
+//!    prior, clamp to ±3 sd, synthesis; alternated with ICP. Acquisition runs it from
+//!    several torso lengths (steps along the shape-space direction that lengthens the
+//!    model most) and keeps the fit with the lowest residual: the update moves vertices
+//!    along their normals, so it hardly changes the length it starts from. Then a
+//!    smoothed local offset along the normal where the cameras see the skin
+//!    ([`OffsetOptions`]), for what the modes cannot express.
 //! 5. [`Tracker`]: each frame warm-starts from the last pose and shape; [`FitQuality`]
 //!    says how good the fit is and whether to trust it.
 //!

@@ -28,6 +28,10 @@ pub fn vertex_normals(points: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Vec
     normals
 }
 
+/// Mean-shape vertices within this of the model's head-ward or foot-ward end (model frame
+/// y) are the ends its length is measured between, metres.
+const END_BAND_M: f64 = 0.02;
+
 /// A model prepared for fitting, built once per model.
 #[derive(Debug, Clone)]
 pub(crate) struct ModelCache {
@@ -37,6 +41,11 @@ pub(crate) struct ModelCache {
     pub(crate) t: usize,
     /// Mesh neighbours of each vertex.
     pub(crate) neighbours: Vec<Vec<u32>>,
+    /// The shape parameters of one step along the torso's length direction: the unit
+    /// direction, in standard deviations of the modes, that lengthens the model most (its
+    /// head-ward end from its foot-ward end), scaled back to parameters. `None` when no
+    /// mode changes the length. Acquisition starts from several lengths along it.
+    pub(crate) length_step: Option<Vec<f64>>,
 }
 
 impl ModelCache {
@@ -60,11 +69,60 @@ impl ModelCache {
             }
         }
         let neighbours = super::offsets::vertex_neighbours(model.n_points(), &model.triangles);
-        Ok(ModelCache {
+        let mut cache = ModelCache {
             rows,
             t,
             neighbours,
-        })
+            length_step: None,
+        };
+        cache.length_step = cache.length_step(model);
+        Ok(cache)
+    }
+
+    /// See [`ModelCache::length_step`]. The length is the mean y (model frame, towards the
+    /// head) of the mean shape's vertices within [`END_BAND_M`] of its largest y, minus
+    /// that of the vertices within it of its smallest; `g_j`, its change per standard
+    /// deviation of mode `j`, is linear in the parameters, so `g / |g|` (in standard
+    /// deviations) is the direction that changes the length most for a given prior cost.
+    fn length_step(&self, model: &ShapeModel) -> Option<Vec<f64>> {
+        let (lo, hi) = model
+            .mean_m
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.y), hi.max(p.y))
+            });
+        // Per mode: the summed y change of the head-ward and of the foot-ward end.
+        let mut top = (vec![0.0; self.t], 0usize);
+        let mut bottom = (vec![0.0; self.t], 0usize);
+        for (i, p) in model.mean_m.iter().enumerate() {
+            let end = if p.y >= hi - END_BAND_M {
+                &mut top
+            } else if p.y <= lo + END_BAND_M {
+                &mut bottom
+            } else {
+                continue;
+            };
+            end.1 += 1;
+            for (c, &pj) in end.0.iter_mut().zip(self.row(3 * i + 1)) {
+                *c += pj;
+            }
+        }
+        if top.1 == 0 || bottom.1 == 0 {
+            return None;
+        }
+        let sd: Vec<f64> = model
+            .variances_m2
+            .iter()
+            .map(|b| b.max(0.0).sqrt())
+            .collect();
+        let per_sd: Vec<f64> = (0..self.t)
+            .map(|j| (top.0[j] / top.1 as f64 - bottom.0[j] / bottom.1 as f64) * sd[j])
+            .collect();
+        let norm = per_sd.iter().map(|g| g * g).sum::<f64>().sqrt();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        Some(per_sd.iter().zip(&sd).map(|(g, s)| g / norm * s).collect())
     }
 
     fn row(&self, r: usize) -> &[f64] {
@@ -129,6 +187,27 @@ impl ModelCache {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_length_step_lengthens_the_shipped_torso_by_one_unit_of_prior() {
+        let model = crate::shape::shipped_model().unwrap().model;
+        let cache = ModelCache::new(&model).unwrap();
+        let step = cache.length_step.clone().unwrap();
+        let mahalanobis: f64 = step
+            .iter()
+            .zip(&model.variances_m2)
+            .map(|(l, b)| l * l / b)
+            .sum();
+        assert!((mahalanobis - 1.0).abs() < 1e-9, "{mahalanobis}");
+        let extent = |shape: &[Point3<f64>]| {
+            let ys = shape.iter().map(|p| p.y);
+            ys.clone().fold(f64::NEG_INFINITY, f64::max) - ys.fold(f64::INFINITY, f64::min)
+        };
+        let longer = model.synthesize(&step).unwrap();
+        let change_m = extent(&longer) - extent(&model.mean_m);
+        // About 4 cm per unit step on the shipped model (its first mode alone: 3.8 cm/sd).
+        assert!(change_m > 0.03 && change_m < 0.06, "{change_m}");
+    }
 
     #[test]
     fn normals_of_a_tetrahedron_point_outwards() {
