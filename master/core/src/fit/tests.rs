@@ -416,3 +416,39 @@ fn bad_clouds_are_typed_errors_not_panics() {
         Err(FitError::InvalidModel(_))
     ));
 }
+
+#[test]
+fn length_hypotheses_recover_a_tall_torso_the_mean_length_misses() {
+    // Taller than any training body (heights 0.4 and 0.6): from the mean's length alone
+    // the fit lies on the skin but slides its vertices along the body.
+    let tm = test_model();
+    let body = synthesize(&params(0.85, 0.5, 0.3, 0.55, 0.75, 0.5)).unwrap();
+    let cloud = cloud_of(&body, 11, 60);
+    let mean_length_only = FitOptions {
+        acquire_length_sd: Vec::new(),
+        ..FitOptions::default()
+    };
+    let mut e = Vec::new();
+    for (label, options) in [
+        ("mean length", mean_length_only),
+        ("length hypotheses", FitOptions::default()),
+    ] {
+        let fit = fit_cloud(&tm.model, &cloud, &InitialGuess::Auto, &options).unwrap();
+        e.push(errors(&fit, &body));
+        report(label, &fit, &e[e.len() - 1]);
+        assert!(e[e.len() - 1].anterior_rms_m < 0.006, "{label}");
+    }
+    // 36 -> 29 mm vertex RMS, 22 -> 10 mm pose error when written.
+    assert!(
+        e[1].vertex_rms_m < 0.9 * e[0].vertex_rms_m,
+        "vertex RMS {:.1} mm with hypotheses, {:.1} mm without",
+        e[1].vertex_rms_m * 1e3,
+        e[0].vertex_rms_m * 1e3
+    );
+    assert!(
+        e[1].translation_m < 0.7 * e[0].translation_m,
+        "pose {:.1} mm with hypotheses, {:.1} mm without",
+        e[1].translation_m * 1e3,
+        e[0].translation_m * 1e3
+    );
+}
