@@ -53,8 +53,8 @@ pub struct FitOptions {
 }
 
 impl Default for FitOptions {
-    /// Acquisition with gates from 120 to 15 mm, then 15 shape iterations from each of 7
-    /// torso lengths (-3 to +3 sd along the length direction in steps of 1, then the best
+    /// Acquisition with gates from 120 to 15 mm, then 15 shape iterations from each of 5
+    /// torso lengths (-2 to +2 sd along the length direction in steps of 1, then the best
     /// one's neighbours at ±0.5); tracking with 2
     /// ICP and 1 shape iterations per frame at a 25 mm gate.
     fn default() -> Self {
@@ -68,7 +68,7 @@ impl Default for FitOptions {
                 0.12, 0.09, 0.07, 0.06, 0.05, 0.04, 0.035, 0.03, 0.025, 0.02, 0.02, 0.015, 0.015,
             ],
             acquire_shape_iterations: 15,
-            acquire_length_sd: (-3..=3).map(f64::from).collect(),
+            acquire_length_sd: (-2..=2).map(f64::from).collect(),
             acquire_length_refine_sd: 0.5,
             track_rigid_iterations: 2,
             track_shape_iterations: 1,
