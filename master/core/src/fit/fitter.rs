@@ -44,6 +44,11 @@ pub struct FitOptions {
     /// Acquisition: after the lengths above, the best one's neighbours this far either
     /// side (standard deviations) are tried too; 0: not.
     pub acquire_length_refine_sd: f64,
+    /// Acquisition: how much lower (a share of it) another length's RMS residual must be
+    /// than the mean length's to win. Where the residual is flat along the length, noise
+    /// decides the lowest, and a length step moves the torso's ends by about 45 mm; 0:
+    /// the lowest wins outright.
+    pub acquire_length_min_gain: f64,
     /// Tracking: rigid ICP iterations per frame.
     pub track_rigid_iterations: usize,
     /// Tracking: shape updates per frame.
@@ -55,7 +60,8 @@ pub struct FitOptions {
 impl Default for FitOptions {
     /// Acquisition with gates from 120 to 15 mm, then 15 shape iterations from each of 5
     /// torso lengths (-2 to +2 sd along the length direction in steps of 1, then the best
-    /// one's neighbours at ±0.5); tracking with 2
+    /// one's neighbours at ±0.5; another length must beat the mean's residual by 1 %);
+    /// tracking with 2
     /// ICP and 1 shape iterations per frame at a 25 mm gate.
     fn default() -> Self {
         FitOptions {
@@ -70,6 +76,7 @@ impl Default for FitOptions {
             acquire_shape_iterations: 15,
             acquire_length_sd: (-2..=2).map(f64::from).collect(),
             acquire_length_refine_sd: 0.5,
+            acquire_length_min_gain: 0.01,
             track_rigid_iterations: 2,
             track_shape_iterations: 1,
             refine_gate_m: 0.025,
@@ -404,11 +411,24 @@ fn best_length(
     let best = |fits: &[(f64, Residuals, State)]| {
         let most = fits.iter().map(|(_, r, _)| r.inliers).max().unwrap_or(0);
         let least = (MIN_HYPOTHESIS_INLIER_SHARE * most as f64).ceil() as usize;
-        fits.iter()
+        let eligible = |r: &Residuals| r.inliers >= least && r.rms_m.is_finite();
+        let lowest = fits
+            .iter()
             .enumerate()
-            .filter(|(_, (_, r, _))| r.inliers >= least && r.rms_m.is_finite())
+            .filter(|(_, (_, r, _))| eligible(r))
             .min_by(|a, b| a.1.1.rms_m.total_cmp(&b.1.1.rms_m))
-            .map(|(k, _)| k)
+            .map(|(k, _)| k)?;
+        // The mean length keeps the fit unless another is clearly better.
+        let mean = fits.iter().position(|(sd, r, _)| *sd == 0.0 && eligible(r));
+        match mean {
+            Some(m)
+                if fits[lowest].1.rms_m
+                    > fits[m].1.rms_m * (1.0 - options.acquire_length_min_gain) =>
+            {
+                Some(m)
+            }
+            _ => Some(lowest),
+        }
     };
     let refine = options.acquire_length_refine_sd;
     if grid.len() > 1 && refine > 0.0 {
