@@ -23,7 +23,8 @@
 //! bed centre). The arm at home is also checked against the cameras: the share of the
 //! torso's skin points whose sight line to a camera passes within a link's radius.
 //!
-//! `cargo run --release -p teleecho-master --example reach_scan [-- --bodies N]`.
+//! `cargo run -p teleecho-master --example reach_scan [-- --bodies N]` (about 2 minutes on
+//! two cores in the dev profile, which optimises the kinematics crates).
 #![allow(
     clippy::print_stdout,
     clippy::unwrap_used,
@@ -41,7 +42,9 @@ use teleecho_master_core::plan::{
 };
 use teleecho_master_core::shape::{ModelLandmark, shipped_model};
 use teleecho_slave_core::robot::JOINTS;
-use teleecho_slave_core::robot::kinematics::{Arm, JOINT_LIMITS_RAD};
+use teleecho_slave_core::robot::kinematics::{
+    Arm, D_BS_M, D_EW_M, D_SE_M, D_WF_M, JOINT_LIMITS_RAD, PROBE_TIP_OFFSET_M,
+};
 use teleecho_slave_sim::camera::arm_geometry::LINK_RADIUS_M;
 use teleecho_slave_sim::camera::link_points_in_robot_base;
 use teleecho_slave_sim::camera::rig::DEFAULT_EYES_IN_BED;
@@ -105,14 +108,22 @@ fn placements() -> Vec<Placement> {
         label: "CURRENT (+0.55,+0.00,-0.10) yaw  180".into(),
         bed_from_robot_base: default_bed_from_robot_base(),
     }];
-    let heights = [-0.1, 0.1, 0.3];
+    let heights = [-0.1, 0.0, 0.1, 0.2, 0.3];
     for side in [1.0, -1.0] {
         let kind = if side > 0.0 { "left " } else { "right" };
-        for x in [0.45, 0.55, 0.65] {
-            for y in [-0.2, 0.0, 0.2, 0.4] {
+        for x in [0.45, 0.55, 0.65, 0.75] {
+            for y in [-0.3, -0.15, 0.0, 0.15, 0.3, 0.45] {
                 for z in heights {
                     out.push(Placement::facing(kind, side * x, y, z));
                 }
+            }
+        }
+    }
+    // Below the brief's range: does a lower cart help the near flank?
+    for x in [0.55, 0.75] {
+        for y in [0.0, 0.3] {
+            for z in [-0.3, -0.2] {
+                out.push(Placement::facing("low  ", x, y, z));
             }
         }
     }
@@ -268,8 +279,13 @@ enum Outcome {
     /// Goal solutions exist but each has this joint near its limit (or its entry or press
     /// fails: joint 7).
     Limit(usize),
-    /// No seed reaches the goal.
-    Out,
+    /// No seed reaches the goal; `far`: the wrist centre would be beyond the arm's reach
+    /// from the shoulder (else the joint limits or the orientation stop it).
+    Out { far: bool },
+    /// No in-plane rotation gives a probe orientation (normal along the body's left).
+    NoRotation,
+    /// Reached, but a link of the arm (base column aside) is inside the bed.
+    Bed,
     /// The target has no truth on this body.
     NoTruth,
 }
@@ -285,7 +301,10 @@ impl Outcome {
             Outcome::Seed => "seed".into(),
             Outcome::Limit(7) => "ent".into(),
             Outcome::Limit(j) => format!("A{}", j + 1),
-            Outcome::Out => "out".into(),
+            Outcome::Out { far: true } => "far".into(),
+            Outcome::Out { far: false } => "lim".into(),
+            Outcome::NoRotation => "rot".into(),
+            Outcome::Bed => "bed".into(),
             Outcome::NoTruth => "-".into(),
         }
     }
@@ -331,6 +350,9 @@ fn evaluate(
 ) -> Outcome {
     let start = arm.robot_base_from_probe_tip(home_q);
     let goals = goals(target, robot_base_from_bed);
+    if goals.is_empty() {
+        return Outcome::NoRotation;
+    }
     let mut found = None;
     'search: for goal in &goals {
         for entry_m in ENTRY_M {
@@ -376,9 +398,39 @@ fn evaluate(
             limit_counts[JOINTS] += 1;
         }
     }
-    match (0..=JOINTS).max_by_key(|&j| limit_counts[j]) {
-        Some(j) if limit_counts[j] > 0 => Outcome::Limit(j),
-        _ => Outcome::Out,
+    if let Some(j) = (0..=JOINTS).max_by_key(|&j| limit_counts[j]) {
+        if limit_counts[j] > 0 {
+            return Outcome::Limit(j);
+        }
+    }
+    // Inside the data-sheet limits but not their 5 degree band: which joint needs the band?
+    let bare = Arm {
+        joint_margin_rad: 0.0,
+        ..*arm
+    };
+    for goal in &goals {
+        for seed in seeds {
+            let near = bare
+                .solve_probe_tip(goal, seed)
+                .ok()
+                .and_then(|solution| arm.near_limit(&solution.q));
+            if let Some((joint, _)) = near {
+                return Outcome::Limit(joint);
+            }
+        }
+    }
+    let shoulder = Point3::new(0.0, 0.0, D_BS_M);
+    let wrist_reach_m = goals
+        .iter()
+        .map(|goal| {
+            let wrist = along_axis(goal, -(PROBE_TIP_OFFSET_M + D_WF_M))
+                .translation
+                .vector;
+            (Point3::from(wrist) - shoulder).norm()
+        })
+        .fold(f64::INFINITY, f64::min);
+    Outcome::Out {
+        far: wrist_reach_m > D_SE_M + D_EW_M,
     }
 }
 
@@ -484,16 +536,22 @@ fn hidden_shares(
     counts.map(|c| c as f64 / skin_in_bed.len().max(1) as f64)
 }
 
-/// Whether any link point of the arm at `q` lies inside the bed.
+/// Whether a link of the arm at `q` (shoulder to flange, as capsules of the links' radius)
+/// reaches into the bed.
 fn hits_bed(q: &[f64; JOINTS], bed_from_robot_base: &Isometry3<f64>) -> bool {
     let links = link_points_in_robot_base(q).map(|p| bed_from_robot_base * p);
+    let half = Vector3::new(BED_HALF_WIDTH_M, BED_HALF_LENGTH_M, BED_THICKNESS_M / 2.0);
+    let centre = Vector3::new(0.0, 0.0, -BED_THICKNESS_M / 2.0);
     links.windows(2).skip(1).any(|w| {
-        (0..=10).any(|k| {
-            let p = w[0] + (w[1] - w[0]) * (f64::from(k) / 10.0);
-            p.x.abs() < BED_HALF_WIDTH_M + LINK_RADIUS_M
-                && p.y.abs() < BED_HALF_LENGTH_M + LINK_RADIUS_M
-                && p.z < LINK_RADIUS_M
-                && p.z > -BED_THICKNESS_M
+        (0..=20).any(|k| {
+            let p = w[0] + (w[1] - w[0]) * (f64::from(k) / 20.0);
+            let d = p.coords - centre;
+            let outside = Vector3::new(
+                (d.x.abs() - half.x).max(0.0),
+                (d.y.abs() - half.y).max(0.0),
+                (d.z.abs() - half.z).max(0.0),
+            );
+            outside.norm() < LINK_RADIUS_M
         })
     })
 }
@@ -571,13 +629,24 @@ fn scan(
                 .collect()
         })
         .collect();
+    // A landing with a link in the bed is no landing.
+    let outcomes: Vec<Vec<Outcome>> = outcomes
+        .into_iter()
+        .map(|body| {
+            body.into_iter()
+                .map(|o| match o {
+                    Outcome::Path { q, .. } if hits_bed(&q, &placement.bed_from_robot_base) => {
+                        Outcome::Bed
+                    }
+                    other => other,
+                })
+                .collect()
+        })
+        .collect();
     let bed_hits = outcomes
         .iter()
         .flatten()
-        .filter(|o| match o {
-            Outcome::Path { q, .. } => hits_bed(q, &placement.bed_from_robot_base),
-            _ => false,
-        })
+        .filter(|o| **o == Outcome::Bed)
         .count();
     Row {
         index,
@@ -740,7 +809,7 @@ fn main() {
             .join(" ")
     );
     println!(
-        "codes: ok = reached from home along the path with the 25 mm press, ok8 = with the 8 mm press only, seed = only from another seed, A<n> = every goal solution near joint n's limit, ent = goal solutions exist but entry or press fails, out = out of reach"
+        "codes: ok = reached from home along the path with the 25 mm press, ok8 = with the 8 mm press only, seed = only from another seed, A<n> = the goal needs joint n inside its 5 degree band, ent = goal solutions exist but entry or press fails, far = wrist centre beyond the arm's reach, lim = within reach but beyond the joint limits, rot = no probe orientation, bed = reached but a link is in the bed"
     );
 }
 
