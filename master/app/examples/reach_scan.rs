@@ -735,7 +735,7 @@ fn main() {
     rows.sort_by_key(|r| r.index);
     let possible = bodies.len() * torso.landmarks.len();
     println!(
-        "\n{:<38} {:>6} {:>4} {:>4} {:>4} {:>5} {:>5} {:>5} {:>5} {:>14}  home",
+        "\n{:<38} {:>6} {:>4} {:>4} {:>4} {:>5} {:>5} {:>5} {:>14}  home    per target     home joints (rad)",
         "placement (bed x,y,z m)",
         "R8",
         "R25",
@@ -744,8 +744,7 @@ fn main() {
         "A2°",
         "A4°",
         "A6°",
-        "hid%",
-        "cam0/cam1/both"
+        "hid% c0/c1/both"
     );
     for row in &rows {
         print_row(row, &placements[row.index], possible);
@@ -814,12 +813,12 @@ fn main() {
 }
 
 fn print_row(row: &Row, placement: &Placement, possible: usize) {
-    let Some((which, _)) = row.home else {
+    let Some((which, home_q)) = &row.home else {
         println!("{:<38} no valid home", placement.label);
         return;
     };
     println!(
-        "{:<38} {:>3}/{:<2} {:>4} {:>4} {:>4} {:>5.0} {:>5.0} {:>5.0} {:>14}  {which}",
+        "{:<38} {:>3}/{:<2} {:>4} {:>4} {:>4} {:>5.0} {:>5.0} {:>5.0} {:>14}  {which}  {}  {}",
         placement.label,
         row.reached(),
         possible,
@@ -841,6 +840,10 @@ fn print_row(row: &Row, placement: &Placement, possible: usize) {
             row.hidden[1] * 100.0,
             row.hidden[2] * 100.0
         ),
+        (0..row.outcomes.first().map_or(0, Vec::len))
+            .map(|t| row.per_target(t).to_string())
+            .collect::<String>(),
+        fmt_q(home_q),
     );
 }
 
