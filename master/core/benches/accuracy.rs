@@ -3,7 +3,7 @@
 //! benchmark, the simulated ambulance's cloud (two Kinects, default noise, breathing off),
 //! the shipped model acquired and tracked for the exam's settle frames, then every one of
 //! the 13 targets through the exam's own path (`TargetGoal::landmark`, then the landing on
-//! the live cloud) and held against the simulator's truth: the landmark's point on the
+//! the live cloud, the fitted surface filling in skin the cameras do not see) and held against the simulator's truth: the landmark's point on the
 //! true skin and the true skin normal at the probe face's scale (20 mm radius).
 //!
 //! Position error splits into along the true normal (depth: fit and cloud) and across it
@@ -92,7 +92,10 @@ fn main() {
         let mut rig = Rig::new(body.clone(), Breathing::off(), 300 + i as u64);
         let (fit, cloud) = settle(&torso, &mut rig);
         let truth = true_in_robot_base(&rig, 0.0);
-        let surface = SurfaceCloud::new(&cloud, 0.02);
+        // As the exam plans: the fitted surface answers where the cameras see no skin.
+        let fitted = fit.shape_in_robot_base(&torso.model).unwrap();
+        let surface =
+            SurfaceCloud::new(&cloud, 0.02).with_hidden_fill(&fitted, &torso.model.triangles);
         let mut errors = Vec::new();
         for landmark in &torso.landmarks {
             let landing = TargetGoal::landmark(&fit, &torso, landmark).and_then(|goal| {
