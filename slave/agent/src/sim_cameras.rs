@@ -176,9 +176,10 @@ impl Default for CloudOptions {
                 ..teleecho_cloud::DracoParams::default()
             },
             // From 15 mm above the bed top (the bed and the markers are not the patient) to
-            // 0.415 m; across the bed's width; pelvis to above the shoulders.
-            roi_centre_in_bed_m: [0.0, 0.25, 0.215],
-            roi_half_extent_m: [0.4, 0.5, 0.2],
+            // 0.415 m; across the bed's width; from the upper thighs (y = -0.35 m, so the
+            // groin, the torso's lower edge, is in the cloud) to above the shoulders.
+            roi_centre_in_bed_m: [0.0, 0.2, 0.215],
+            roi_half_extent_m: [0.4, 0.55, 0.2],
             seed: 7,
             bed_from_cameras: teleecho_slave_sim::camera::default_bed_from_cameras().to_vec(),
             real_time: true,

@@ -17,7 +17,7 @@ use nalgebra::{
 };
 use teleecho_geometry::closest_on_triangle;
 use teleecho_master_core::fit::{Fit, vertex_normals};
-use teleecho_master_core::shape::{BuildOptions, ShapeModel, build_model, shipped_model};
+use teleecho_master_core::shape::{BuildOptions, ShapeModel, build_model, decode, shipped_model};
 use teleecho_slave_core::perception::{Cloud, CropBox, VoxelGrid, VoxelOrder, deproject_cropped};
 use teleecho_slave_sim::camera::{KinectModel, Scene, SimCamera, default_bed_from_cameras};
 use teleecho_slave_sim::{
@@ -56,9 +56,19 @@ fn params(
 /// The shipped model if it decodes, else one built here over 72 synthesised bodies
 /// (gender 0/1, age 15/25/60 years, weight 0.2/0.5/0.9, muscle 0.2/0.8, height 0.3/0.7),
 /// cropped to the torso (neck to pubis, arms off) on the average body, 95 % of the
-/// variance.
+/// variance. `TELEECHO_MODEL=FILE` evaluates that model file instead of the shipped one.
 pub fn eval_model() -> EvalModel {
-    if let Ok(shipped) = shipped_model() {
+    let (chosen, source) = match std::env::var_os("TELEECHO_MODEL") {
+        Some(path) => (
+            decode(&std::fs::read(&path).unwrap()).map_err(|e| e.to_string()),
+            path.to_string_lossy().into_owned(),
+        ),
+        None => (
+            shipped_model().map_err(|e| e.to_string()),
+            "shipped".to_owned(),
+        ),
+    };
+    if let Ok(shipped) = chosen {
         let originals = original_vertex_indices().unwrap();
         let mut body_of_original = std::collections::HashMap::new();
         for (k, &o) in originals.iter().enumerate() {
@@ -73,7 +83,7 @@ pub fn eval_model() -> EvalModel {
             return EvalModel {
                 model: shipped.model,
                 body_index,
-                source: "shipped".into(),
+                source,
             };
         }
     }
@@ -194,8 +204,8 @@ impl Rig {
             .collect();
         // The agent's region of interest (slave/agent sim_cameras.rs CloudOptions).
         let crop = CropBox {
-            robot_base_from_box: robot_base_from_bed * Isometry3::translation(0.0, 0.25, 0.215),
-            half_extent_m: Vector3::new(0.4, 0.5, 0.2),
+            robot_base_from_box: robot_base_from_bed * Isometry3::translation(0.0, 0.2, 0.215),
+            half_extent_m: Vector3::new(0.4, 0.55, 0.2),
         };
         Rig {
             patient,
