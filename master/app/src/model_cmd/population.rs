@@ -190,8 +190,9 @@ pub fn sample_population(count: usize, seed: u64, local_range: f64) -> Vec<BodyS
 
 /// The torso crop, in words, as recorded in the provenance.
 pub const CROP_RULE: &str = "Vertices of MakeHuman's body chosen once on the average body \
-(every BodyParams at 0.5, even race mix), unposed in the bed frame: between the pubic \
-symphysis' level and 50 mm above the sternal notch's level along y (the base of the neck), inside the torso half-width at that \
+(every BodyParams at 0.5, even race mix), unposed in the bed frame: between 90 mm below the \
+pubic symphysis' level (the groin) and 50 mm above the sternal notch's level (the base of the \
+neck) along y, inside the torso half-width at that \
 level (teleecho_slave_sim Landmarks::torso_half_width_m: through the hips', waist and chest \
 sides, constant above the chest and below the hips), exactly above the chest sides' level \
 (this cuts the arms off at the mid-axillary lines) and 12 % wider below it (the flanks bulge \
@@ -228,11 +229,16 @@ impl TorsoCrop {
 pub const LATERAL_MARGIN: f64 = 0.12;
 
 /// How far above the sternal notch's level the crop reaches, metres: the base of the neck.
-/// The notch, the clavicles and the neck's rise above them are the supine torso's
-/// sharpest landmarks along its length; a model that stops at the notch's level lies on
-/// a nearly cylindrical body and slides along it (measured on the accuracy bench: 6.9 to
-/// 5.8-6.0 mm target error for 40-60 mm; 80-100 mm takes in the neck and is worse).
+/// The notch, the clavicles and the neck's rise above them, and at the other end the groin
+/// (below), are the supine torso's sharpest features along its length; a model cut at the
+/// notch and the pubis lies on a nearly cylindrical body and slides along it
+/// (docs/shape-model.md, "Why the crop reaches past the notch and the pubis").
 pub const NECK_MARGIN_M: f64 = 0.05;
+
+/// How far below the pubic symphysis' level the crop reaches, metres: the groin, where
+/// the thighs leave the trunk (the ambulance's region of interest takes the cloud that
+/// far, slave/agent sim_cameras.rs).
+pub const GROIN_MARGIN_M: f64 = 0.09;
 
 /// The xiphoid's vertex (the crop's seed), see slave/sim/src/body/landmarks.rs.
 const XIPHOID_VERTEX: usize = 1893;
@@ -253,7 +259,7 @@ pub fn torso_crop() -> anyhow::Result<TorsoCrop> {
             } else {
                 1.0
             };
-            v.y >= landmarks.pubic_symphysis_m.y
+            v.y >= landmarks.pubic_symphysis_m.y - GROIN_MARGIN_M
                 && v.y <= landmarks.sternal_notch_m.y + NECK_MARGIN_M
                 && c.lateral_m.abs() <= margin * landmarks.torso_half_width_m(c.longitudinal_m)
         })
