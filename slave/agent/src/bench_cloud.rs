@@ -153,6 +153,9 @@ pub fn cloud(seconds: f64, options: &CloudOptions, out: &mut impl Write) -> anyh
         let t = clock::now();
         sink.publish(&frame)
             .map_err(|e| anyhow::anyhow!("publish: {e}"))?;
+        // As the agent does: the next frame gets the next sequence number, so the
+        // receiver's count of gaps and reorderings means what it says.
+        perception.mark_published();
         publish_s.push((clock::now() - t).as_secs_f64());
         published += 1;
         if let Some(last) = last_capture {
