@@ -112,6 +112,14 @@ fn the_fast_exam_fits_plans_clear_lands_and_reports() {
         } else {
             assert!(target["problem"].is_string(), "{target:#}");
         }
+        if let (Some(p), Some(a), Some(d)) = (
+            target["position_error_mm"].as_f64(),
+            target["across_error_mm"].as_f64(),
+            target["depth_error_mm"].as_f64(),
+        ) {
+            // The two parts make up the whole error.
+            assert!((a.hypot(d) - p).abs() < 1e-6, "{target:#}");
+        }
         if target["reached"] == true {
             let force = target["max_force_n"].as_f64().expect("force");
             assert!(force > 3.0 && force < 8.0, "{target:#}");

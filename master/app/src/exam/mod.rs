@@ -248,6 +248,8 @@ async fn visit(
         name: landmark.name.clone(),
         reached: false,
         position_error_mm: None,
+        across_error_mm: None,
+        depth_error_mm: None,
         axis_error_deg: None,
         max_force_n: None,
         median_force_n: None,
@@ -322,7 +324,11 @@ async fn visit(
     }
     if let Some(truth) = truth {
         if let Some((point, outward_true)) = truth.landmark(landmark) {
-            report.position_error_mm = Some((goal.translation.vector - point.coords).norm() * 1e3);
+            let error_m = goal.translation.vector - point.coords;
+            let depth_m = error_m.dot(&outward_true);
+            report.position_error_mm = Some(error_m.norm() * 1e3);
+            report.depth_error_mm = Some(depth_m * 1e3);
+            report.across_error_mm = Some((error_m - outward_true * depth_m).norm() * 1e3);
             let axis = goal.rotation * Vector3::z();
             report.axis_error_deg = Some(axis.angle(&-outward_true).to_degrees());
         }

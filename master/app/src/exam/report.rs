@@ -32,6 +32,13 @@ pub struct TargetReport {
     /// Planned landing point to the true target on the simulated body, millimetres
     /// (`null` when the patient has no ground truth, e.g. a foreign OBJ, or no plan).
     pub position_error_mm: Option<f64>,
+    /// `position_error_mm` along the true skin (where on the body the probe lands),
+    /// millimetres. Breathing moves the skin mostly along its normal, which the force
+    /// loop takes up, so this is the part that decides the view.
+    pub across_error_mm: Option<f64>,
+    /// `position_error_mm` along the true outward normal, millimetres (+: the planned
+    /// point lies outside the skin).
+    pub depth_error_mm: Option<f64>,
     /// Planned probe axis to the true inward surface normal at the true target, degrees.
     pub axis_error_deg: Option<f64>,
     /// Largest axial contact force reported while holding, newtons.
