@@ -25,7 +25,7 @@ use teleecho_master_core::plan::{
 };
 use teleecho_master_core::shape::{ModelLandmark, Protocol, TorsoModel};
 use teleecho_protocol::{PlanId, RobotState};
-use teleecho_slave::sim::World;
+use teleecho_slave::sim::{BodyMesh, World};
 
 use crate::Console;
 use crate::loopback::{follow_landing, propose_and_approve};
@@ -157,9 +157,10 @@ pub async fn run(
         targets: reports,
         fit: FitReport {
             rms_mm: fit.quality.rms_m * 1e3,
-            true_rms_mm: truth
-                .as_ref()
-                .map(|t| anterior_rms_m(&fitted, &shape.triangles, t) * 1e3),
+            true_rms_mm: truth.as_ref().map(|t| {
+                let skin = t.surface_at(frame.meta.capture_time_s);
+                anterior_rms_m(&fitted, &shape.triangles, &skin) * 1e3
+            }),
             modes: shape.n_modes(),
             inlier_share: fit.quality.inlier_share,
             trustworthy: fit.quality.trustworthy,
@@ -454,13 +455,11 @@ async fn robot_state(console: &mut Console) -> anyhow::Result<RobotState> {
         .await?)
 }
 
-/// RMS distance from the fitted model's front (upward-facing) vertices to the true
-/// surface (its first breath phase), metres, each distance capped at 0.1 m.
-fn anterior_rms_m(fitted: &[Point3<f64>], triangles: &[[u32; 3]], truth: &Truth) -> f64 {
+/// RMS distance from the fitted model's front (upward-facing) vertices to the true skin
+/// `mesh` (robot base frame; the one the fitted frame saw), metres, each distance capped
+/// at 0.1 m.
+fn anterior_rms_m(fitted: &[Point3<f64>], triangles: &[[u32; 3]], mesh: &BodyMesh) -> f64 {
     let normals = teleecho_master_core::fit::vertex_normals(fitted, triangles);
-    let Some(mesh) = truth.meshes().first() else {
-        return f64::NAN;
-    };
     let obstacles = ObstacleSet::from_mesh(&mesh.vertices_m, &mesh.triangles);
     let mut sum = 0.0;
     let mut n = 0usize;

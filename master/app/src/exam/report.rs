@@ -79,8 +79,8 @@ pub enum Outcome {
 pub struct FitReport {
     /// RMS residual of the fit's front correspondences at the last update, millimetres.
     pub rms_mm: f64,
-    /// RMS distance of the fitted anterior torso to the true surface, millimetres
-    /// (`null` without ground truth).
+    /// RMS distance of the final fit's anterior torso to the true skin when its cloud was
+    /// captured (so breathing does not count), millimetres (`null` without ground truth).
     pub true_rms_mm: Option<f64>,
     /// Shape modes in the model.
     pub modes: usize,

@@ -19,6 +19,8 @@ const NORMAL_RADIUS_M: f64 = 0.02;
 /// The true patient, in the robot base frame.
 pub struct Truth {
     meshes_in_robot_base: Vec<BodyMesh>,
+    patient: SimPatient,
+    robot_base_from_bed: Isometry3<f64>,
 }
 
 impl Truth {
@@ -48,6 +50,8 @@ impl Truth {
             .collect();
         Some(Truth {
             meshes_in_robot_base,
+            patient: patient.clone(),
+            robot_base_from_bed: *robot_base_from_bed,
         })
     }
 
@@ -67,6 +71,16 @@ impl Truth {
         }
         let n = self.meshes_in_robot_base.len() as f64;
         Some((Point3::from(point / n), normal.try_normalize(1e-12)?))
+    }
+
+    /// The true skin at simulation time `t_s` (a cloud frame's `capture_time_s`: the
+    /// simulated cameras render the patient at that time), robot base frame.
+    pub fn surface_at(&self, t_s: f64) -> BodyMesh {
+        let mut mesh = self.patient.surface_at(t_s);
+        for v in &mut mesh.vertices_m {
+            *v = self.robot_base_from_bed * *v;
+        }
+        mesh
     }
 
     /// Every phase's true mesh (robot base frame).
