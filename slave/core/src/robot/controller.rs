@@ -608,6 +608,8 @@ impl Controller {
     fn advance(&mut self, now_s: f64, dt_s: f64, measured: &Isometry3<f64>, force_n: Option<f64>) {
         let mut desired = self.hold.unwrap_or(*measured);
         let mut velocity = Vector3::zeros();
+        // The force loop's depth rate this tick, in contact.
+        let mut axial_rate = None;
         match self.phase {
             Phase::Idle | Phase::Holding | Phase::Fault | Phase::EStop => {}
             Phase::Moving { started_s } => {
@@ -667,6 +669,7 @@ impl Controller {
             }
             Phase::Contact => {
                 let rate = self.regulate(force_n, dt_s);
+                axial_rate = Some(rate);
                 self.depth_m += rate * dt_s;
                 if let Some(entry) = self.entry {
                     desired = along_axis(&entry, self.depth_m);
@@ -677,6 +680,7 @@ impl Controller {
             }
             Phase::Scanning => {
                 let rate = self.regulate(force_n, dt_s);
+                axial_rate = Some(rate);
                 self.depth_m += rate * dt_s;
                 if let Some((pose, lateral)) = self.scan_step(force_n, dt_s) {
                     desired = along_axis(&pose, self.depth_m);
@@ -710,6 +714,28 @@ impl Controller {
             }
         }
         self.shape(&desired, &velocity, dt_s);
+        if let Some(rate) = axial_rate {
+            self.follow_shaper(rate);
+        }
+    }
+
+    /// In contact, the commanded depth is where the shaper put the command, not where the
+    /// force loop asked it to be: when the contact speed or acceleration limit holds the
+    /// command back, a depth integrated on regardless runs ahead of it, the shaper then
+    /// chases it and overshoots, and the force loop rings (see `force`'s module docs).
+    fn follow_shaper(&mut self, requested_m_per_s: f64) {
+        if !matches!(self.phase, Phase::Contact | Phase::Scanning) {
+            return;
+        }
+        let (Some(entry), Some(shaper), Some(force_loop)) =
+            (self.entry, self.shaper.as_ref(), self.force_loop.as_mut())
+        else {
+            return;
+        };
+        let axis = probe_axis(&entry);
+        let achieved_m_per_s = axis.dot(&shaper.velocity_m_per_s());
+        force_loop.carried_out(requested_m_per_s, achieved_m_per_s);
+        self.depth_m = axis.dot(&(shaper.pose().translation.vector - entry.translation.vector));
     }
 
     /// The force loop's depth rate this tick (0 without a usable force).

@@ -3,6 +3,15 @@
 //! the depth proportionally (eq. 4), which leaves a steady-state error (about 30 % in its
 //! experiments) and overshoots by 1 N; integral action removes the error, the damping term
 //! and a ramped setpoint keep the overshoot small.
+//!
+//! The loop's output is a depth rate, and the depth it integrates is only what the arm is
+//! commanded if the setpoint shaper passes that rate on unchanged. The shaper holds every
+//! command to the contact speed and acceleration limits (30 mm/s, 0.5 m/s²); when a
+//! disturbance asks for more, the depth the loop integrated ran up to 2 mm ahead of the
+//! command, the shaper then drove the arm after it, overshooting, and the loop rang in a
+//! self-sustained ±1.3 N, 3 Hz cycle (a rate limiter's windup). So the controller tells
+//! the loop what the shaper really did ([`ForceLoop::carried_out`]): the commanded depth
+//! follows the shaper, and the integral stops winding up in the direction it was held.
 
 /// Gains and filters of the force loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,6 +102,10 @@ pub struct ForceLoop {
     target_n: f64,
     setpoint_n: f64,
     integral_n_s: f64,
+    /// Which way the last rate was cut short downstream (the shaper's limits): `1.0` if
+    /// the command pressed in less than asked, `-1.0` if it lifted less, `0.0` if it moved
+    /// as asked.
+    held_sign: f64,
 }
 
 impl ForceLoop {
@@ -104,6 +117,7 @@ impl ForceLoop {
             target_n,
             setpoint_n: start_n.max(0.0),
             integral_n_s: 0.0,
+            held_sign: 0.0,
         }
     }
 
@@ -142,12 +156,30 @@ impl ForceLoop {
             rate = rate.min(0.0);
         }
         // Anti-windup: integrate only near the setpoint, and only while the output is not
-        // held at a bound in the direction the error pushes.
+        // held at a bound (its own, or the shaper's last tick) in the direction the error
+        // pushes.
         let saturated = (rate - unclamped).abs() > 1e-12 && rate.signum() == error_n.signum();
-        if !saturated && error_n.abs() <= self.gains.integral_zone_n {
+        let held = self.held_sign != 0.0 && self.held_sign == error_n.signum();
+        if !saturated && !held && error_n.abs() <= self.gains.integral_zone_n {
             self.integral_n_s += error_n * dt_s;
         }
         rate
+    }
+
+    /// Reports how fast the commanded depth really moved after [`ForceLoop::update`] asked
+    /// for `requested_m_per_s` (positive presses in): the setpoint shaper may have held it
+    /// to the speed or acceleration limit. The caller keeps its commanded depth where the
+    /// shaper put it; the loop stops integrating the error that the limit, not the tissue,
+    /// leaves.
+    pub fn carried_out(&mut self, requested_m_per_s: f64, achieved_m_per_s: f64) {
+        /// A shortfall below this is rounding, not a limit, m/s.
+        const TOLERANCE_M_PER_S: f64 = 1e-6;
+        let shortfall = requested_m_per_s - achieved_m_per_s;
+        self.held_sign = if shortfall.abs() > TOLERANCE_M_PER_S {
+            shortfall.signum()
+        } else {
+            0.0
+        };
     }
 }
 
@@ -173,5 +205,29 @@ mod tests {
         let force_n = stiffness_n_per_m * depth_m;
         assert!((force_n - 5.0).abs() < 0.01, "settled at {force_n}");
         assert!(peak_n < 5.5, "peak {peak_n}");
+    }
+
+    /// While the shaper holds the rate back, the integral must not grow behind it.
+    #[test]
+    fn the_integral_does_not_wind_up_while_the_rate_is_held_back() {
+        let gains = ForceGains::default();
+        let mut filter = FilteredForce::new();
+        filter.update(4.7, 0.001, gains.filter_hz);
+        let mut force_loop = ForceLoop::new(gains, 5.0, 5.0);
+        let first = force_loop.update(&filter, 0.001, 0.03, true);
+        for _ in 0..1000 {
+            let asked = force_loop.update(&filter, 0.001, 0.03, true);
+            // The command pressed in at only half the rate asked.
+            force_loop.carried_out(asked, asked / 2.0);
+        }
+        let held = force_loop.update(&filter, 0.001, 0.03, true);
+        assert!((held - first).abs() < 1e-4, "{first} then {held}");
+        // Once the command follows again, the integral removes the error.
+        for _ in 0..1000 {
+            let asked = force_loop.update(&filter, 0.001, 0.03, true);
+            force_loop.carried_out(asked, asked);
+        }
+        let free = force_loop.update(&filter, 0.001, 0.03, true);
+        assert!(free > held + 0.01, "{held} then {free}");
     }
 }
