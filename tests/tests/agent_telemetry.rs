@@ -109,8 +109,17 @@ async fn the_agent_streams_probe_pose_and_wrench_as_cdr_and_is_listed_by_livelin
         .expect("pose stream open");
     let decoded = PoseStamped::decode_cdr(&sample.payload().to_bytes()).expect("CDR");
     assert_eq!(decoded.header.frame_id, "robot_base");
-    // Home: 0.45 m above the robot base, pointing down.
-    assert!((decoded.pose.position.z - 0.45).abs() < 0.01, "{decoded:?}");
+    // Home: the simulated arm's home pose (0.35 m above the bed centre).
+    let home = teleecho_slave_sim::SimRobot::new(teleecho_slave_sim::SimRobotConfig::default())
+        .robot_base_from_probe_tip()
+        .translation
+        .vector;
+    let reported = nalgebra::Vector3::new(
+        decoded.pose.position.x,
+        decoded.pose.position.y,
+        decoded.pose.position.z,
+    );
+    assert!((reported - home).norm() < 0.01, "{decoded:?}");
 
     let alive = timeout(DEADLINE, console.liveliness().get("teleecho/test-fleet/*"))
         .await

@@ -17,6 +17,7 @@ use nalgebra::{Isometry3, Point2, Translation3, UnitQuaternion, Vector3};
 use teleecho_protocol::RobotMode;
 use teleecho_slave_core::robot::ControllerConfig;
 use teleecho_slave_core::robot::surface::{HeightField, SurfaceView};
+use teleecho_slave_sim::robot::probe_tool_for;
 use teleecho_slave_sim::tissue::CHEST_STIFFNESS_N_PER_M;
 use teleecho_slave_sim::{Breathing, SimRobotConfig, Skin, SkinPoint};
 use teleecho_tests::approach::{HOLD_BAND_N, SETPOINT_N, land};
@@ -134,14 +135,17 @@ fn a_cough_on_a_breathing_chest_tilted_40_degrees_leaves_no_ringing() {
 }
 
 /// The robot placement before the cart moved to the patient's right: 0.55 m to the
-/// patient's left, 0.1 m below the bed top, facing across the bed; home 0.35 m above the
-/// bed centre. `raise_m` lifts it (with the same home joints).
+/// patient's left, 0.1 m below the bed top, facing across the bed, the probe mounted
+/// straight; home 0.35 m above the bed centre. `raise_m` lifts it (with the same home
+/// joints).
 fn former_placement(raise_m: f64) -> SimRobotConfig {
+    let bed_from_robot_base = Isometry3::from_parts(
+        Translation3::new(0.55, 0.0, -0.1 + raise_m),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI),
+    );
     SimRobotConfig {
-        bed_from_robot_base: Isometry3::from_parts(
-            Translation3::new(0.55, 0.0, -0.1 + raise_m),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI),
-        ),
+        bed_from_robot_base,
+        flange_from_probe_tip: probe_tool_for(&bed_from_robot_base),
         home_rad: [0.0, 0.386, 0.0, -1.121, 0.0, 1.635, 0.0],
         ..SimRobotConfig::default()
     }

@@ -20,8 +20,11 @@
 //!
 //! Home for a placement is solved, not copied: the probe tip 0.35 m above the bed centre
 //! pointing down (or, where that is out of reach, 0.55 m in front of the base towards the
-//! bed centre). The arm at home is also checked against the cameras: the share of the
-//! torso's skin points whose sight line to a camera passes within a link's radius.
+//! bed centre), its array along the patient's left where the arm allows (see
+//! `solve_home`), and the probe mounted on the flange as the simulator mounts it there
+//! (turned half a turn on the patient's right, `probe_tool_for`). The arm at home is also
+//! checked against the cameras: the share of the torso's skin points whose sight line to a
+//! camera passes within a link's radius.
 //!
 //! `cargo run -p teleecho-master --example reach_scan [-- --bodies N]` (about 2 minutes on
 //! two cores in the dev profile, which optimises the kinematics crates).
@@ -48,7 +51,7 @@ use teleecho_slave_core::robot::kinematics::{
 use teleecho_slave_sim::camera::arm_geometry::LINK_RADIUS_M;
 use teleecho_slave_sim::camera::link_points_in_robot_base;
 use teleecho_slave_sim::camera::rig::DEFAULT_EYES_IN_BED;
-use teleecho_slave_sim::robot::{HOME_RAD, default_bed_from_robot_base};
+use teleecho_slave_sim::robot::{HOME_RAD, default_bed_from_robot_base, probe_tool_for};
 use teleecho_slave_sim::{BodyMesh, BodyParams, original_vertex_indices, synthesize};
 
 /// Entry pose distances tried, out along the normal, metres: 50 mm down to 20 mm.
@@ -104,9 +107,20 @@ impl Placement {
 /// The candidates: the current placement first, then beside the bed (both sides), at the
 /// head end and diagonal near a shoulder.
 fn placements() -> Vec<Placement> {
+    let current = default_bed_from_robot_base();
+    let (t, yaw) = (
+        current.translation.vector,
+        current.rotation.euler_angles().2,
+    );
     let mut out = vec![Placement {
-        label: "CURRENT (+0.55,+0.00,-0.10) yaw  180".into(),
-        bed_from_robot_base: default_bed_from_robot_base(),
+        label: format!(
+            "CURRENT ({:+.2},{:+.2},{:+.2}) yaw {:+4.0}",
+            t.x,
+            t.y,
+            t.z,
+            yaw.to_degrees()
+        ),
+        bed_from_robot_base: current,
     }];
     let heights = [-0.1, 0.0, 0.1, 0.2, 0.3];
     for side in [1.0, -1.0] {
@@ -440,6 +454,14 @@ fn margins_deg(q: &[f64; JOINTS]) -> [f64; JOINTS] {
 }
 
 /// The home pose for a placement: which home, its joints, or `None` if none is valid.
+///
+/// The probe points down with its array along the patient's left (bed +x), the protocol's
+/// default in-plane orientation (`ProbeOrientation::Across`), so a landing starts without
+/// a half turn about the probe axis, which would sweep joint 7 towards its ±175° stop; only
+/// where no such home is valid is the array turned the other way. Each is solved from
+/// seeds in the arm's usual elbow-up shape and its mirror through the base axis (joint 1
+/// turned half a turn, joints 2, 4 and 6 negated), keeping the one with the widest least
+/// joint margin.
 fn solve_home(
     arm: &Arm,
     robot_base_from_bed: &Isometry3<f64>,
@@ -449,35 +471,49 @@ fn solve_home(
         .try_normalize(1e-9)
         .unwrap_or(Vector3::x());
     let in_front = Point3::from(towards * HOME_REACH_M + Vector3::z() * over_centre.z);
+    let patients_left = robot_base_from_bed.rotation * Vector3::x();
+    let wrap = |a: f64| (a + PI).rem_euclid(2.0 * PI) - PI;
     for (which, point) in [("centre", over_centre), ("front ", in_front)] {
         let a1 = point.y.atan2(point.x);
-        let mut best: Option<([f64; JOINTS], f64)> = None;
-        for flip in [0.0, PI] {
+        let flips = [0.0, PI].map(|flip| {
             // Probe z down, probe x along `towards` (or against it).
-            let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a1 + flip)
-                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI);
-            let pose = Isometry3::from_parts(Translation3::from(point.coords), rotation);
-            for seed in [
-                [a1, HOME_RAD[1], 0.0, HOME_RAD[3], 0.0, HOME_RAD[5], 0.0],
-                [a1, 0.475, 0.0, -1.506, 0.0, 1.161, 0.0],
-                [a1, 0.8, 0.0, -1.2, 0.0, 1.0, 0.0],
-            ] {
-                let Ok(solution) = arm.solve_probe_tip(&pose, &seed) else {
-                    continue;
-                };
-                if arm.near_limit(&solution.q).is_some() {
-                    continue;
-                }
-                let least = margins_deg(&solution.q)
-                    .into_iter()
-                    .fold(f64::INFINITY, f64::min);
-                if best.is_none_or(|(_, b)| least > b) {
-                    best = Some((solution.q, least));
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a1 + flip)
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI)
+        });
+        let (along_left, against_left): (Vec<_>, Vec<_>) = flips
+            .into_iter()
+            .partition(|rotation| (rotation * Vector3::x()).dot(&patients_left) >= 0.0);
+        for rotations in [along_left, against_left] {
+            let mut best: Option<([f64; JOINTS], f64)> = None;
+            for rotation in rotations {
+                let pose = Isometry3::from_parts(Translation3::from(point.coords), rotation);
+                for [q2, q4, q6] in [
+                    [HOME_RAD[1], HOME_RAD[3], HOME_RAD[5]],
+                    [0.475, -1.506, 1.161],
+                    [0.8, -1.2, 1.0],
+                ] {
+                    for seed in [
+                        [a1, q2, 0.0, q4, 0.0, q6, 0.0],
+                        [wrap(a1 + PI), -q2, 0.0, -q4, 0.0, -q6, 0.0],
+                    ] {
+                        let Ok(solution) = arm.solve_probe_tip(&pose, &seed) else {
+                            continue;
+                        };
+                        if arm.near_limit(&solution.q).is_some() {
+                            continue;
+                        }
+                        let least = margins_deg(&solution.q)
+                            .into_iter()
+                            .fold(f64::INFINITY, f64::min);
+                        if best.is_none_or(|(_, b)| least > b) {
+                            best = Some((solution.q, least));
+                        }
+                    }
                 }
             }
-        }
-        if let Some((q, _)) = best {
-            return Some((which, q));
+            if let Some((q, _)) = best {
+                return Some((which, q));
+            }
         }
     }
     None
@@ -603,6 +639,10 @@ fn scan(
     skin_in_bed: &[Point3<f64>],
 ) -> Row {
     let robot_base_from_bed = placement.bed_from_robot_base.inverse();
+    let arm = &Arm {
+        flange_from_probe_tip: probe_tool_for(&placement.bed_from_robot_base),
+        ..*arm
+    };
     let home = solve_home(arm, &robot_base_from_bed);
     let Some((_, home_q)) = home else {
         return Row {
@@ -704,7 +744,11 @@ fn main() {
     );
     // Sanity: the current home re-solved against HOME_RAD.
     let current = default_bed_from_robot_base().inverse();
-    if let Some((which, q)) = solve_home(&arm, &current) {
+    let mounted = Arm {
+        flange_from_probe_tip: probe_tool_for(&default_bed_from_robot_base()),
+        ..arm
+    };
+    if let Some((which, q)) = solve_home(&mounted, &current) {
         println!(
             "current home re-solved ({which}): {} (HOME_RAD {})",
             fmt_q(&q),

@@ -37,8 +37,8 @@ pub fn landing_pose(
     let above = view.robot_base_from_bed() * Point3::new(target_in_bed.x, target_in_bed.y, 1.0);
     let (surface, outward) = view.surface_point_below(&above)?;
     let z = -outward;
-    // The arm sits at the patient's left; the array across the bed keeps its wrist
-    // comfortable over most of the torso (see the kinematics notes).
+    // The array along the base's x axis (across the bed, towards the torso centre) keeps
+    // the wrist comfortable over most of the torso (see the kinematics notes).
     let preferred_x = view.robot_base_from_bed().rotation * Vector3::x();
     let x = (preferred_x - z * z.dot(&preferred_x)).try_normalize(1e-9)?;
     let y = z.cross(&x);

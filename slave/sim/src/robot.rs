@@ -64,21 +64,47 @@ pub struct SimRobotConfig {
     pub seed: u64,
 }
 
-/// The robot base stands on a cart 0.55 m to the patient's left of the bed's centre line,
-/// 0.1 m below the bed top, its x axis pointing across the bed towards the patient's right.
-/// From there the iiwa reaches the whole anterior torso with its elbow well inside its
-/// limits (closer, the elbow folds onto its 120 degree limit over the near side).
+/// The robot base stands on a cart at the patient's right, its mounting flange over the
+/// bed's edge (0.45 m from the centre line) beside the lower chest and 0.1 m above the bed
+/// top, its x axis turned 24 degrees headwards from straight across the bed so it faces the
+/// torso centre (bed (0, 0.2)), the probe mounted turned half a turn on the flange
+/// ([`probe_tool_for`]). `master/app/examples/reach_scan.rs` chose it: the iiwa
+/// reaches 35 of the 13 exam targets on 5 bodies (65) from home along the planner's path,
+/// against 32 from the former cart 0.55 m to the patient's left and 0.1 m below the bed
+/// top; the cart 0.1 m higher or lower still reaches 35, 0.1 m further out or 0.15 m
+/// footwards 33, 0.15 m headwards 30; the arm at home hides about 6 % of the torso from
+/// `cam0` (on the same side) and nothing from `cam1`. (Placements reaching 36-38 either
+/// hide a third or more of `cam0`'s view or fall to 24 a cart's width further out.)
 pub fn default_bed_from_robot_base() -> Isometry3<f64> {
     Isometry3::from_parts(
-        Translation3::new(0.55, 0.0, -0.1),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI),
+        Translation3::new(-0.45, 0.0, 0.1),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 24f64.to_radians()),
     )
 }
 
-/// Home: elbow bent, the probe tip 0.55 m in front of the base (over the bed centre line)
-/// and 0.35 m above the bed top,
-/// pointing straight down with the transducer array across the bed.
-pub const HOME_RAD: [f64; JOINTS] = [0.0, 0.386, 0.0, -1.121, 0.0, 1.635, 0.0];
+/// Home: the probe tip 0.35 m above the bed centre, pointing straight down with the
+/// transducer array across the bed towards the patient's left (the protocol's default
+/// orientation; the probe is mounted for it, [`probe_tool_for`]); the lowest link (the
+/// shoulder) 0.44 m above the bed top, the elbow (A4) 16 degrees inside its limit, every
+/// other joint more than 55.
+pub const HOME_RAD: [f64; JOINTS] = [-0.419, 0.250, 0.0, -1.821, 0.0, 1.071, 0.0];
+
+/// The probe's mounting on the flange for a robot standing at `bed_from_robot_base`: the
+/// default linear probe ([`default_probe_tool`]), turned half a turn about the flange axis
+/// when the base faces the patient's left (bed +x), i.e. stands at their right. The
+/// protocol's default probe orientation has the array along the patient's left; with the
+/// arm in its usual elbow-up posture and joint 7 mid-range the array points back at the
+/// base, so a robot at the patient's right would otherwise need a half turn of joint 7
+/// (limit ±175°) at every landing.
+pub fn probe_tool_for(bed_from_robot_base: &Isometry3<f64>) -> Isometry3<f64> {
+    let base_x_in_bed = bed_from_robot_base.rotation * Vector3::x();
+    if base_x_in_bed.x > 0.0 {
+        default_probe_tool()
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    } else {
+        default_probe_tool()
+    }
+}
 
 impl Default for SimRobotConfig {
     fn default() -> Self {
@@ -89,7 +115,7 @@ impl Default for SimRobotConfig {
             max_accel_m_per_s2: 5.0,
             rotation_time_constant_s: 0.03,
             bed_from_robot_base: default_bed_from_robot_base(),
-            flange_from_probe_tip: default_probe_tool(),
+            flange_from_probe_tip: probe_tool_for(&default_bed_from_robot_base()),
             home_rad: HOME_RAD,
             ft_noise_n: 0.03,
             ft_torque_noise_n_m: 0.002,

@@ -4,7 +4,7 @@
 
 use std::sync::{Arc, OnceLock};
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3};
 use teleecho_geometry::{closest_on_triangle, fit_rigid_weighted};
 use teleecho_slave_sim::{BodyMesh, BodyParams, Landmarks, PatientPose, TissueRegion, synthesize};
 
@@ -13,11 +13,7 @@ use crate::shape::{BuildOptions, ShapeModel, build_model};
 
 /// The simulated ambulance's `robot_base_from_bed` (docs/frames.md).
 fn robot_base_from_bed() -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(0.55, 0.0, -0.1),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI),
-    )
-    .inverse()
+    teleecho_slave_sim::robot::default_bed_from_robot_base().inverse()
 }
 
 struct TestModel {

@@ -453,9 +453,10 @@ fn a_wall_too_high_to_pass_leaves_no_clear_arc() {
 #[test]
 fn goals_beyond_reach_or_off_the_patient_are_refused() {
     let scene = scene();
-    // On top of the thigh, far down the bed: on the patient, out of the arm's reach.
+    // On top of the knee, far down the bed: on the patient, out of the arm's reach (the
+    // base stands beside the lower chest, 1 m away).
     let heights = scene.world.patient.heights();
-    let y = -0.6;
+    let y = -0.85;
     let x = (-30..=30)
         .map(|i| f64::from(i) * 0.01)
         .max_by(|a, b| heights.height_m(*a, y).total_cmp(&heights.height_m(*b, y)))

@@ -151,12 +151,18 @@ mod tests {
         let probe = scene.part(PROBE_PART).map(|p| p.triangles.len());
         assert_eq!(arm, Some(4 * 4 * LINK_SEGMENTS as usize));
         assert_eq!(probe, Some(4 * LINK_SEGMENTS as usize + 12));
-        // At home the probe face is 0.35 m above the bed centre: the box's lowest corner.
+        // The arm is placed in the bed frame: its lowest point is the foot of the base
+        // column, where the robot base stands (0.1 m above the bed top), well below the
+        // probe face at home (0.35 m above the bed centre).
         let lowest = scene
             .vertices_in_bed()
             .iter()
             .map(|v| v.z)
             .fold(f64::INFINITY, f64::min);
-        assert!(lowest < 0.0, "the base stands below the bed top");
+        let base_z = crate::robot::default_bed_from_robot_base().translation.z;
+        assert!(
+            (lowest - base_z).abs() < 1e-9,
+            "lowest {lowest} m, base {base_z} m"
+        );
     }
 }

@@ -4,9 +4,9 @@
 //! line and 1.0 m above its top, level with a point 0.2 m headwards of the torso centre,
 //! looking down at 45 degrees at a point 0.1 m above the bed's centre line there: each is
 //! about 1.25 m from the torso centre and sees the whole torso, the bed's full width and
-//! the three markers. `cam0` stands on the patient's right (bed -x), `cam1` on the
-//! patient's left (bed +x), on the robot's side, so it sees the arm too and the arm
-//! occludes part of its view when it reaches over the patient (intended).
+//! the three markers. `cam0` stands on the patient's right (bed -x), on the robot's side,
+//! so it sees the arm too and the arm occludes part of its view when it reaches over the
+//! patient (intended); `cam1` on the patient's left (bed +x).
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;

@@ -246,7 +246,7 @@ fn markers_are_seen_by_both_default_cameras_where_they_are() {
 }
 
 #[test]
-fn both_default_cameras_see_the_torso_and_cam1_sees_the_arm() {
+fn both_default_cameras_see_the_torso_and_cam0_sees_the_arm() {
     let body = synthesize(&BodyParams::default()).unwrap();
     let scene_without_arm = Scene::ambulance(&body, None);
     let robot = SimRobot::new(SimRobotConfig::default());
@@ -259,47 +259,59 @@ fn both_default_cameras_see_the_torso_and_cam1_sees_the_arm() {
         .collect();
     assert!(torso.len() > 100);
     // Each camera sees its own side and the top of the torso (the far flank is behind
-    // the chest), and together they see all of it.
-    let mut seen_by_any = vec![false; torso.len()];
-    for mut camera in default_rig(2) {
-        camera.model = KinectModel::ideal();
-        let frame = camera.render(&scene_without_arm, 0.0);
-        let k = frame.intrinsics;
-        let camera_from_bed = camera.bed_from_camera.inverse();
-        let mut seen = 0;
-        for (p, any) in torso.iter().zip(seen_by_any.iter_mut()) {
-            let in_camera = camera_from_bed * p;
-            let Some((u, v)) = k.project(&in_camera) else {
-                continue;
-            };
-            let (u, v) = (u.round(), v.round());
-            let visible = u >= 0.0
-                && v >= 0.0
-                && frame
-                    .depth_m(u as u32, v as u32)
-                    .is_some_and(|z| (z - in_camera.z).abs() < 0.01);
-            seen += usize::from(visible);
-            *any |= visible;
+    // the chest), and together they see all of it. The arm at home over the bed centre
+    // hides a patch of the middle from the camera on its side (0.77 -> 0.60 of this
+    // patch, the same for the robot at either side of the bed); the other still sees it.
+    for (scene, least_share, least_together) in [
+        (&scene_without_arm, 0.7, 0.97),
+        (&scene_with_arm, 0.55, 0.9),
+    ] {
+        let mut seen_by_any = vec![false; torso.len()];
+        for mut camera in default_rig(2) {
+            camera.model = KinectModel::ideal();
+            let frame = camera.render(scene, 0.0);
+            let k = frame.intrinsics;
+            let camera_from_bed = camera.bed_from_camera.inverse();
+            let mut seen = 0;
+            for (p, any) in torso.iter().zip(seen_by_any.iter_mut()) {
+                let in_camera = camera_from_bed * p;
+                let Some((u, v)) = k.project(&in_camera) else {
+                    continue;
+                };
+                let (u, v) = (u.round(), v.round());
+                let visible = u >= 0.0
+                    && v >= 0.0
+                    && frame
+                        .depth_m(u as u32, v as u32)
+                        .is_some_and(|z| (z - in_camera.z).abs() < 0.01);
+                seen += usize::from(visible);
+                *any |= visible;
+            }
+            let share = seen as f64 / torso.len() as f64;
+            assert!(
+                share > least_share,
+                "{} sees {share} of the torso",
+                camera.info.id
+            );
         }
-        let share = seen as f64 / torso.len() as f64;
-        assert!(share > 0.7, "{} sees {share} of the torso", camera.info.id);
+        let share = seen_by_any.iter().filter(|&&s| s).count() as f64 / torso.len() as f64;
+        assert!(share > least_together, "the rig sees {share} of the torso");
     }
-    let share = seen_by_any.iter().filter(|&&s| s).count() as f64 / torso.len() as f64;
-    assert!(share > 0.97, "the rig sees {share} of the torso");
-    let [_, mut cam1] = default_rig(2);
-    cam1.render(&scene_with_arm, 0.0);
+    // The camera on the robot's side (the patient's right) sees the arm.
+    let [mut cam0, _] = default_rig(2);
+    cam0.render(&scene_with_arm, 0.0);
     let arm_ids = scene_with_arm
         .part(scene::ARM_PART)
         .unwrap()
         .triangles
         .clone();
-    let arm_pixels = cam1
+    let arm_pixels = cam0
         .raster()
         .triangle_ids()
         .iter()
         .filter(|t| arm_ids.contains(t))
         .count();
-    assert!(arm_pixels > 1000, "cam1 sees {arm_pixels} arm pixels");
+    assert!(arm_pixels > 1000, "cam0 sees {arm_pixels} arm pixels");
 }
 
 #[test]
