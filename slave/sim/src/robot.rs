@@ -73,8 +73,9 @@ pub struct SimRobotConfig {
 /// against 32 from the former cart 0.55 m to the patient's left and 0.1 m below the bed
 /// top; the cart 0.1 m higher or lower still reaches 35, 0.1 m further out or 0.15 m
 /// footwards 33, 0.15 m headwards 30; the arm at home hides about 6 % of the torso from
-/// `cam0` (on the same side) and nothing from `cam1`. (Placements reaching 36-38 either
-/// hide a third or more of `cam0`'s view or fall to 24 a cart's width further out.)
+/// `cam0` (on the same side) and nothing from `cam1`. (Placements reaching 36-38 hide a
+/// fifth or more of `cam0`'s view, or leave joint 2 within 15 degrees of its limit at
+/// some landing and fall to 24 targets with the cart 0.1 m further out.)
 pub fn default_bed_from_robot_base() -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(-0.45, 0.0, 0.1),
