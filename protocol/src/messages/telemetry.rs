@@ -21,7 +21,7 @@ pub enum RobotMode {
     Contact,
     /// Tag 4: in contact, following a scan path inside a force band.
     Scanning,
-    /// Tag 5: holding position (after abort, link loss in free motion, or on request).
+    /// Tag 5: holding position (after an abort or link loss in free motion, or on request).
     Holding,
     /// Tag 6: lifting off back to the entry pose.
     Retracting,

@@ -80,7 +80,7 @@ impl Supervisor {
                 // Stopping is always allowed, whatever plan it names.
                 self.stop_plans();
                 if self.estop_reason.is_none() {
-                    self.mode = RobotMode::Holding;
+                    self.mode = self.mode_after_stop();
                 }
                 exec.push_back(ExecRequest::Abort);
                 Ok(())
@@ -141,17 +141,22 @@ impl Supervisor {
         self.link_lost = true;
         self.stop_plans();
         if self.estop_reason.is_none() {
-            // What the loop does (until it reports): in contact it retracts, and a
-            // retraction goes on. Never an at-rest guess for an arm that still moves.
-            self.mode = match self.mode {
-                RobotMode::Approaching
-                | RobotMode::Contact
-                | RobotMode::Scanning
-                | RobotMode::Retracting => RobotMode::Retracting,
-                _ => RobotMode::Holding,
-            };
+            self.mode = self.mode_after_stop();
         }
         exec.push_back(ExecRequest::LinkLost);
+    }
+
+    /// The mode the loop goes to when told to stop (an abort, a lost link), until it
+    /// reports: on the patient it retracts, and a retraction goes on; elsewhere it holds.
+    /// Never an at-rest guess for an arm that still moves.
+    fn mode_after_stop(&self) -> RobotMode {
+        match self.mode {
+            RobotMode::Approaching
+            | RobotMode::Contact
+            | RobotMode::Scanning
+            | RobotMode::Retracting => RobotMode::Retracting,
+            _ => RobotMode::Holding,
+        }
     }
 
     /// The console in command is heard again. Nothing resumes: a fresh approval is needed.
