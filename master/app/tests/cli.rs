@@ -116,8 +116,11 @@ fn certs_writes_a_fleet_and_refuses_to_overwrite_it() {
 
 #[test]
 fn loopback_headless_runs_the_session_and_exits_zero() {
+    // A free port rather than the default 7447, which another process may hold.
+    let zenoh_listen = format!("tcp/127.0.0.1:{}", free_port());
     let output = master()
         .args(["--loopback", "--headless", "--seconds", "2"])
+        .args(["--zenoh-listen", &zenoh_listen])
         .output()
         .expect("runs");
     let stdout = succeeded(&output);
