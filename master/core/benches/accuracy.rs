@@ -31,7 +31,7 @@ use std::sync::Arc;
 
 use nalgebra::Point3;
 use support::{Rig, breathing_points, correlation, fitted_height, height_above, unseen_bodies};
-use teleecho_master_core::fit::{Fit, FitOptions, Tracker};
+use teleecho_master_core::fit::{Fit, Tracker};
 use teleecho_master_core::plan::{LandingConfig, SurfaceCloud, TargetGoal};
 use teleecho_master_core::shape::{TorsoModel, decode, shipped_model};
 use teleecho_slave_sim::{BodyMesh, BodyParams, Breathing, original_vertex_indices, synthesize};
@@ -80,10 +80,17 @@ fn main() {
         "default".to_string(),
         synthesize(&BodyParams::default()).unwrap(),
     )];
-    bodies.extend(unseen_bodies());
+    // `TELEECHO_BODIES=validation`: the bodies settings are chosen on, instead.
+    if std::env::var("TELEECHO_BODIES").is_ok_and(|b| b == "validation") {
+        bodies = support::validation_bodies();
+    } else {
+        bodies.extend(unseen_bodies());
+    }
 
     let mut per_target: BTreeMap<String, Vec<TargetError>> = BTreeMap::new();
     let mut refusals = Vec::new();
+    // `--oracle`: each target's floor per body, metres.
+    let mut oracle: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     println!(
         "{:<8} {:>10} {:>8} {:>8} {:>8} {:>8} {:>8}  (means over the targets, mm and degrees)",
         "body", "anterior", "pos", "across", "left", "head", "axis"
@@ -174,10 +181,14 @@ fn main() {
             println!("  y band mm: dy/dz mm {}", row.join(" "));
         }
         if std::env::args().any(|a| a == "--oracle") {
+            let floor = oracle_m(&torso, &truth);
             println!(
                 "  oracle (true torso projected on the model): {:.1} mm mean",
-                oracle_mm(&torso, &truth)
+                floor.iter().sum::<f64>() / floor.len().max(1) as f64 * 1e3
             );
+            for (landmark, e) in torso.landmarks.iter().zip(floor) {
+                oracle.entry(landmark.name.clone()).or_default().push(e);
+            }
         }
         let mean = |f: fn(&TargetError) -> f64| {
             errors.iter().map(f).sum::<f64>() / errors.len().max(1) as f64
@@ -215,6 +226,15 @@ fn main() {
         print_row(name, errors);
     }
     print_row("all targets", &all);
+    if !oracle.is_empty() {
+        println!("\noracle per target (the model's floor, mean ± sd over the bodies):");
+        let mut all = Vec::new();
+        for (name, floor) in &oracle {
+            all.extend_from_slice(floor);
+            println!("{name:<24} {}", mean_sd_mm(floor));
+        }
+        println!("{:<24} {}", "all targets", mean_sd_mm(&all));
+    }
     if !refusals.is_empty() {
         println!("\nno landing ({}):", refusals.len());
         for r in &refusals {
@@ -228,7 +248,7 @@ fn main() {
 
 /// The fit after the exam's settle frames, and the last frame's cloud.
 fn settle(torso: &TorsoModel, rig: &mut Rig) -> (Fit, Vec<Point3<f64>>) {
-    let mut tracker = Tracker::new(Arc::new(torso.model.clone()), FitOptions::default()).unwrap();
+    let mut tracker = Tracker::new(Arc::new(torso.model.clone()), support::fit_options()).unwrap();
     let mut last = None;
     for k in 0..SETTLE_FRAMES {
         let cloud = rig.cloud(k as f64 / 30.0);
@@ -243,9 +263,17 @@ fn settle(torso: &TorsoModel, rig: &mut Rig) -> (Fit, Vec<Point3<f64>>) {
     (fit, points)
 }
 
+/// `values` (metres) as "mean ± sd" in millimetres.
+fn mean_sd_mm(values: &[f64]) -> String {
+    let n = values.len().max(1) as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    format!("{:.1} ± {:.1} mm", mean * 1e3, var.sqrt() * 1e3)
+}
+
 /// The best the model can do: the true torso's points rigidly aligned onto the mean
-/// (Kabsch), projected onto the modes, clamped at 3 sd; mean landmark error, millimetres.
-fn oracle_mm(torso: &TorsoModel, truth: &BodyMesh) -> f64 {
+/// (Kabsch), projected onto the modes, clamped at 3 sd; each landmark's error, metres.
+fn oracle_m(torso: &TorsoModel, truth: &BodyMesh) -> Vec<f64> {
     let true_torso: Vec<Point3<f64>> = torso
         .original_index
         .iter()
@@ -259,18 +287,20 @@ fn oracle_mm(torso: &TorsoModel, truth: &BodyMesh) -> f64 {
     let mut params = torso.model.project(&in_model).unwrap();
     torso.model.clamp(&mut params, 3.0);
     let shape = torso.model.synthesize(&params).unwrap();
-    let mut sum = 0.0;
-    for landmark in &torso.landmarks {
-        let p = robot_base_from_model
-            * landmark
-                .position_on_model(&torso.original_index, &shape)
-                .unwrap();
-        sum += (p - landmark
-            .position_on_original_mesh(&truth.vertices_m)
-            .unwrap())
-        .norm();
-    }
-    sum / torso.landmarks.len() as f64 * 1e3
+    torso
+        .landmarks
+        .iter()
+        .map(|landmark| {
+            let p = robot_base_from_model
+                * landmark
+                    .position_on_model(&torso.original_index, &shape)
+                    .unwrap();
+            (p - landmark
+                .position_on_original_mesh(&truth.vertices_m)
+                .unwrap())
+            .norm()
+        })
+        .collect()
 }
 
 /// The true skin at `t_s` in the robot base frame.
@@ -344,7 +374,7 @@ fn breathing_table(torso: &TorsoModel, bodies: &[(String, BodyMesh)]) {
         let mut rig = Rig::new(body.clone(), Breathing::default(), 500 + i as u64);
         let points = breathing_points(&rig.surface_in_bed(0.0));
         let mut tracker =
-            Tracker::new(Arc::new(torso.model.clone()), FitOptions::default()).unwrap();
+            Tracker::new(Arc::new(torso.model.clone()), support::fit_options()).unwrap();
         let mut series = vec![(Vec::new(), Vec::new()); points.len()];
         for k in 0..frames {
             let t_s = k as f64 / 15.0;

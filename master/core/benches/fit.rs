@@ -62,40 +62,8 @@ fn main() {
     }
 }
 
-/// `FitOptions::default()` with `--set name=value` overrides (for tuning runs).
-fn options() -> FitOptions {
-    let mut o = FitOptions::default();
-    let args: Vec<String> = std::env::args().collect();
-    for w in args.windows(2).filter(|w| w[0] == "--set") {
-        let Some((name, value)) = w[1].split_once('=') else {
-            continue;
-        };
-        let v: f64 = value.parse().unwrap();
-        match name {
-            "prior_sigma_m" => o.shape.prior_sigma_m = v,
-            "max_shoot_m" => o.shape.max_shoot_m = v,
-            "shape_iterations" => o.acquire_shape_iterations = v as usize,
-            "refine_gate_m" => o.refine_gate_m = v,
-            "min_up_normal" => o.icp.min_up_normal = v,
-            "track_rigid" => o.track_rigid_iterations = v as usize,
-            "track_shape" => o.track_shape_iterations = v as usize,
-            "stride" => o.icp.stride = v as usize,
-            "offsets" => o.offsets.enabled = v != 0.0,
-            "smoothing" => o.offsets.smoothing = v,
-            // 0: acquire from the mean's length only (no length hypotheses).
-            "length_hypotheses" => {
-                if v == 0.0 {
-                    o.acquire_length_sd.clear();
-                }
-            }
-            _ => panic!("unknown option {name}"),
-        }
-    }
-    o
-}
-
 fn acquisition(eval: &EvalModel, only: Option<usize>) {
-    let options = options();
+    let options = support::fit_options();
     let (mut rms, mut rot, mut acquire_ms) = (Vec::new(), Vec::new(), Vec::new());
     for (i, (label, body)) in unseen_bodies().into_iter().enumerate() {
         if only.is_some_and(|o| o != i) {
@@ -220,7 +188,7 @@ fn tracking(eval: &EvalModel, frames: usize) {
     let body = synthesize(&BodyParams::default()).unwrap();
     let mut rig = Rig::new(body, Breathing::default(), 7);
     let points = breathing_points(&rig.surface_in_bed(0.0));
-    let options = options();
+    let options = support::fit_options();
     let mut tracker = Tracker::new(Arc::new(eval.model.clone()), options.clone()).unwrap();
     let mut update_ms = Vec::new();
     let (mut update_cpu_ns, mut update_wall_ns) = (0u64, 0u64);

@@ -12,11 +12,9 @@
     reason = "evaluation code: each user takes what it needs, and a broken set-up should stop it"
 )]
 
-use nalgebra::{
-    Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
-};
+use nalgebra::{Isometry3, Point2, Point3, Vector3};
 use teleecho_geometry::closest_on_triangle;
-use teleecho_master_core::fit::{Fit, vertex_normals};
+use teleecho_master_core::fit::{Fit, FitOptions, vertex_normals};
 use teleecho_master_core::shape::{BuildOptions, ShapeModel, build_model, decode, shipped_model};
 use teleecho_slave_core::perception::{Cloud, CropBox, VoxelGrid, VoxelOrder, deproject_cropped};
 use teleecho_slave_sim::camera::{KinectModel, Scene, SimCamera, default_bed_from_cameras};
@@ -55,7 +53,7 @@ fn params(
 
 /// The shipped model if it decodes, else one built here over 72 synthesised bodies
 /// (gender 0/1, age 15/25/60 years, weight 0.2/0.5/0.9, muscle 0.2/0.8, height 0.3/0.7),
-/// cropped to the torso (neck to pubis, arms off) on the average body, 95 % of the
+/// cropped to the torso (neck to pubis, arms off) on the average body, the default share of the
 /// variance. `TELEECHO_MODEL=FILE` evaluates that model file instead of the shipped one.
 pub fn eval_model() -> EvalModel {
     let (chosen, source) = match std::env::var_os("TELEECHO_MODEL") {
@@ -164,6 +162,41 @@ pub fn unseen_bodies() -> Vec<(String, BodyMesh)> {
             };
             let body = synthesize_with_local(p, &race, &local(l)).unwrap();
             (format!("body{i} {p:?} {l}"), body)
+        })
+        .collect()
+}
+
+/// Ten more bodies outside the training grid, kept apart from [`unseen_bodies`] to choose
+/// settings on (`TELEECHO_BODIES=validation`), so the figures reported on the unseen
+/// bodies are not tuned on them.
+pub fn validation_bodies() -> Vec<(String, BodyMesh)> {
+    let local = |s: &str| s.parse::<LocalTargets>().unwrap();
+    let specs: [(BodyParams, &str); 10] = [
+        (params(0.15, 0.5, 0.55, 0.45, 0.6, 0.55), "underbust=0.4"),
+        (params(0.7, 0.8, 0.4, 0.7, 0.4, 0.35), "nape_to_waist=0.4"),
+        (params(0.35, 0.25, 0.3, 0.3, 0.5, 0.65), "torso_height=0.3"),
+        (params(0.95, 0.45, 0.75, 0.45, 0.6, 0.6), "pectoral=0.5"),
+        (
+            params(0.05, 0.7, 0.45, 0.85, 0.45, 0.4),
+            "stomach_tone=-0.4",
+        ),
+        (params(0.55, 0.55, 0.6, 0.55, 0.75, 0.5), "vshape=0.4"),
+        (params(0.25, 0.4, 0.5, 0.6, 0.3, 0.7), "breast_distance=0.4"),
+        (params(0.8, 0.35, 0.5, 0.3, 0.55, 0.45), "waist_to_hip=-0.3"),
+        (params(0.4, 0.6, 0.65, 0.75, 0.5, 0.3), "hip_width=0.4"),
+        (params(0.65, 0.75, 0.35, 0.5, 0.65, 0.8), "dorsi=0.4"),
+    ];
+    specs
+        .iter()
+        .enumerate()
+        .map(|(i, (p, l))| {
+            let race = RaceMix {
+                african: ((i + 2) % 3) as f64,
+                asian: 1.0,
+                caucasian: (i % 3) as f64,
+            };
+            let body = synthesize_with_local(p, &race, &local(l)).unwrap();
+            (format!("val{i} {p:?} {l}"), body)
         })
         .collect()
 }
@@ -310,26 +343,12 @@ pub fn fit_errors(
     }
 }
 
-/// The rigid transform taking `from` onto `to` in the least-squares sense (Kabsch; here
-/// so the tests crate needs no geometry dependency).
+/// The rigid transform taking `from` onto `to` in the least-squares sense (the fitter's
+/// own Kabsch, unweighted).
 pub fn kabsch(from: &[Point3<f64>], to: &[Point3<f64>]) -> Isometry3<f64> {
-    let n = from.len() as f64;
-    let cf = from.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
-    let ct = to.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
-    let mut h = Matrix3::zeros();
-    for (f, t) in from.iter().zip(to) {
-        h += (t.coords - ct) * (f.coords - cf).transpose();
-    }
-    let svd = h.svd(true, true);
-    let (u, v_t) = (svd.u.unwrap(), svd.v_t.unwrap());
-    let d = (u * v_t).determinant().signum();
-    let r = Rotation3::from_matrix_unchecked(
-        u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t,
-    );
-    Isometry3::from_parts(
-        Translation3::from(ct - r * cf),
-        UnitQuaternion::from_rotation_matrix(&r),
-    )
+    teleecho_geometry::fit_rigid_weighted(from, to, None)
+        .unwrap()
+        .to_from_from
 }
 
 /// Exact distance from each query to the mesh (brute force over triangles near each
@@ -445,4 +464,36 @@ pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
     let va: f64 = pairs.iter().map(|p| (p.0 - ma).powi(2)).sum();
     let vb: f64 = pairs.iter().map(|p| (p.1 - mb).powi(2)).sum();
     cov / (va * vb).sqrt().max(1e-30)
+}
+
+/// `FitOptions::default()` with `--set name=value` overrides (for tuning runs).
+pub fn fit_options() -> FitOptions {
+    let mut o = FitOptions::default();
+    let args: Vec<String> = std::env::args().collect();
+    for w in args.windows(2).filter(|w| w[0] == "--set") {
+        let Some((name, value)) = w[1].split_once('=') else {
+            continue;
+        };
+        let v: f64 = value.parse().unwrap();
+        match name {
+            "prior_sigma_m" => o.shape.prior_sigma_m = v,
+            "max_shoot_m" => o.shape.max_shoot_m = v,
+            "shape_iterations" => o.acquire_shape_iterations = v as usize,
+            "refine_gate_m" => o.refine_gate_m = v,
+            "min_up_normal" => o.icp.min_up_normal = v,
+            "track_rigid" => o.track_rigid_iterations = v as usize,
+            "track_shape" => o.track_shape_iterations = v as usize,
+            "stride" => o.icp.stride = v as usize,
+            "offsets" => o.offsets.enabled = v != 0.0,
+            "smoothing" => o.offsets.smoothing = v,
+            // 0: acquire from the mean's length only (no length hypotheses).
+            "length_hypotheses" => {
+                if v == 0.0 {
+                    o.acquire_length_sd.clear();
+                }
+            }
+            _ => panic!("unknown option {name}"),
+        }
+    }
+    o
 }
