@@ -14,9 +14,13 @@
 //! The torso is cropped with the arms off, which leaves each flank open where the arm lay
 //! against it (on MakeHuman bodies from about half the chest side's height up), so a flank
 //! ray at its nominal height can pass through that opening, or graze its lower edge, on
-//! some mean shapes. A flank ray that meets nothing is lowered towards the bed (further
-//! posterior on the same axillary line) in [`FLANK_STEP_M`] steps, at most
-//! [`FLANK_MAX_DROP_M`]; a front ray is never moved.
+//! some mean shapes. A flank target needs skin all round it, where the probe's face and
+//! the landing's patch (40 mm square) lie: a flank ray that meets nothing, or meets the
+//! torso within [`FLANK_PATCH_ROOM_M`] of the opening's edge, is lowered towards the bed
+//! (further posterior on the same axillary line, as clinicians slide the probe under an
+//! arm that lies against the chest) in [`FLANK_STEP_M`] steps, at most
+//! [`FLANK_MAX_DROP_M`]; a front ray is never moved. Placed on the opening's edge, the
+//! PLAPS points had only 3-4 of the patch's 8 sub-planes on every body and never landed.
 //!
 //! | target | protocol | rule |
 //! |---|---|---|
@@ -45,7 +49,11 @@ const OUTSIDE_M: f64 = 2.0;
 const FLANK_STEP_M: f64 = 0.005;
 
 /// Furthest a flank ray is lowered before the target counts as having no surface, metres.
-const FLANK_MAX_DROP_M: f64 = 0.03;
+const FLANK_MAX_DROP_M: f64 = 0.06;
+
+/// Least distance from a flank target to the torso mesh's open edge, metres: the corner
+/// of the landing's 40 mm patch (28 mm from its centre) plus a few millimetres.
+const FLANK_PATCH_ROOM_M: f64 = 0.032;
 
 /// Seed 002 Table 1 (degrees): roll, pitch, yaw as (mean, sd).
 const A4C_DEG: [(f64, f64); 3] = [(-36.2, 4.8), (27.8, 5.7), (167.5, 9.4)];
@@ -247,13 +255,20 @@ pub fn place_exam_targets(
     } else {
         0
     };
+    let open_edges = open_edges(triangles);
     for rule in rules(anatomy)? {
         let tries = if rule.lowers { drops } else { 0 };
         let (triangle, barycentric) = (0..=tries)
             .find_map(|k| {
                 let through = rule.through_m - Vector3::z() * (k as f64 * FLANK_STEP_M);
                 let origin = through - OUTSIDE_M * rule.direction;
-                first_hit(mean_m, triangles, &origin, &rule.direction, OUTSIDE_M)
+                let hit = first_hit(mean_m, triangles, &origin, &rule.direction, OUTSIDE_M)?;
+                let room = || {
+                    let at = barycentric_point(mean_m, &hit)?;
+                    let edge_m = distance_to_edges(mean_m, &open_edges, &at)?;
+                    Some(edge_m >= FLANK_PATCH_ROOM_M)
+                };
+                (!rule.lowers || room() == Some(true)).then_some(hit)
             })
             .ok_or(LandmarkError::NoSurface(rule.name))?;
         let mut triangle_original = [0u32; 3];
@@ -271,6 +286,49 @@ pub fn place_exam_targets(
         });
     }
     Ok(out)
+}
+
+/// The mesh's open edges (each in exactly one triangle), as vertex pairs.
+fn open_edges(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
+    let mut uses: std::collections::HashMap<[u32; 2], usize> = std::collections::HashMap::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *uses.entry([a.min(b), a.max(b)]).or_default() += 1;
+        }
+    }
+    let mut edges: Vec<[u32; 2]> = uses
+        .into_iter()
+        .filter(|(_, n)| *n == 1)
+        .map(|(e, _)| e)
+        .collect();
+    edges.sort_unstable();
+    edges
+}
+
+/// The point a hit names (its triangle's vertices weighted by its barycentric coordinates).
+fn barycentric_point(
+    points: &[Point3<f64>],
+    (triangle, w): &([u32; 3], [f64; 3]),
+) -> Option<Point3<f64>> {
+    let mut sum = Vector3::zeros();
+    for (&i, &wi) in triangle.iter().zip(w) {
+        sum += points.get(i as usize)?.coords * wi;
+    }
+    Some(Point3::from(sum))
+}
+
+/// Distance from `p` to the nearest of `edges` (segments between `points`), metres;
+/// infinite when there are none, `None` if an edge names a missing point.
+fn distance_to_edges(points: &[Point3<f64>], edges: &[[u32; 2]], p: &Point3<f64>) -> Option<f64> {
+    let mut best = f64::INFINITY;
+    for [a, b] in edges {
+        let (a, b) = (points.get(*a as usize)?, points.get(*b as usize)?);
+        let ab = b - a;
+        let t = ((p - a).dot(&ab) / ab.norm_squared().max(1e-18)).clamp(0.0, 1.0);
+        best = best.min((p - (a + ab * t)).norm());
+    }
+    Some(best)
 }
 
 /// The triangle the ray `origin + t direction` (`0 < t <= max_t`) meets first, and the
@@ -415,33 +473,44 @@ mod tests {
     }
 
     #[test]
-    fn a_flank_ray_through_the_arm_opening_is_lowered_onto_the_flank() {
+    fn a_flank_ray_through_the_arm_opening_is_lowered_until_the_patch_is_on_skin() {
         let (points, triangles) = slab();
-        // Open the left side (x = 0.15) above z = 0.045, as the arm crop does: the LUQ ray
-        // at half the chest side's height (0.05) now passes through the opening.
+        // Open the left side (x = 0.15) above z = 0.08, as the arm crop does, and raise
+        // the left chest side so the LUQ and PLAPS rays (at half its height, 0.09) pass
+        // through the opening.
         let open = |t: &[u32; 3]| {
             t.iter()
                 .all(|&i| (points[i as usize].x - 0.15).abs() < 1e-9)
-                && t.iter().any(|&i| points[i as usize].z > 0.045)
+                && t.iter().any(|&i| points[i as usize].z > 0.085)
         };
         let kept: Vec<[u32; 3]> = triangles.iter().copied().filter(|t| !open(t)).collect();
         assert!(kept.len() < triangles.len());
         let original: Vec<u32> = (0..points.len() as u32).collect();
-        let targets = place_exam_targets(&points, &kept, &original, &anatomy()).unwrap();
-        let luq = targets.iter().find(|t| t.name == "fast_luq").unwrap();
-        let luq = luq.position_on_model(&original, &points).unwrap();
-        // Lowered in 5 mm steps to 0.04, the first height with side surface, on the same
-        // line; not the far (right) side, which the ray meets through the opening first.
+        let mut anatomy = anatomy();
+        anatomy.chest_left_m.z = 0.18;
+        let targets = place_exam_targets(&points, &kept, &original, &anatomy).unwrap();
+        let find = |n: &str| {
+            let t = targets.iter().find(|t| t.name == n).unwrap();
+            t.position_on_model(&original, &points).unwrap()
+        };
+        // Lowered in 5 mm steps on the same line past the opening's edge (z = 0.08, which
+        // the ray first meets at 0.08) to the first height at least FLANK_PATCH_ROOM_M
+        // below it: 0.045 (and 45 mm above the side's lower edge); not the far (right)
+        // side, which the ray meets through the opening first.
+        let luq = find("fast_luq");
         assert!(
-            (luq - Point3::new(0.15, 0.1 - 0.2 * 0.2, 0.04)).norm() < 1e-9,
+            (luq - Point3::new(0.15, 0.1 - 0.2 * 0.2, 0.045)).norm() < 1e-9,
             "{luq}"
         );
+        let plaps = find("lung_plaps_left");
+        assert!(
+            (plaps.x - 0.15).abs() < 1e-9 && (plaps.z - 0.045).abs() < 1e-9,
+            "{plaps}"
+        );
+        // The right side is whole: its PLAPS point stays at half its chest side's height.
+        assert!((find("lung_plaps_right").z - 0.05).abs() < 1e-9);
         // The front targets do not move.
-        let sub = targets
-            .iter()
-            .find(|t| t.name == "fast_subxiphoid")
-            .unwrap();
-        let sub = sub.position_on_model(&original, &points).unwrap();
+        let sub = find("fast_subxiphoid");
         assert!((sub - Point3::new(0.0, 0.06, 0.2)).norm() < 1e-9, "{sub}");
     }
 
