@@ -51,8 +51,9 @@ pub struct ModelBuildArgs {
     /// ...) drawn for each body; 0 trains on the macro parameters alone.
     #[arg(long, default_value_t = population::DEFAULT_LOCAL_RANGE)]
     pub local_range: f64,
-    /// Keep the fewest modes explaining at least this share of the variance.
-    #[arg(long, default_value_t = 0.95)]
+    /// Keep the fewest modes explaining at least this share of the variance (the shipped
+    /// model's 0.98; seed 003 used 0.95).
+    #[arg(long, default_value_t = teleecho_master_core::shape::DEFAULT_VARIANCE_SHARE)]
     pub variance_share: f64,
     /// Train on the OBJ meshes in this directory instead (all in full correspondence:
     /// same vertex count and triangles; MakeHuman-topology meshes are cropped to the torso

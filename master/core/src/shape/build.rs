@@ -13,6 +13,15 @@ use thiserror::Error;
 use super::model::{ShapeError, ShapeModel};
 use super::procrustes::{ProcrustesError, ProcrustesOptions, generalized_procrustes};
 
+/// The share of the variance the shipped model's modes explain: 98 % (14 modes on the
+/// shipped population). Seed 003 keeps 95 % (`f_v`; 9 modes here). Chosen on ten
+/// validation bodies kept apart from the ten the accuracy is reported on: the exam targets'
+/// mean error was 6.5 / 5.6 / 7.7 mm at 95 / 98 / 99 %, and 6.6 / 5.8 / 6.4 mm on the
+/// reported bodies (docs/benchmarks.md, "How many modes"). Fewer modes cannot represent
+/// the bodies (the model's own floor halves from 95 to 99 %); more are poorly determined
+/// by the front the cameras see.
+pub const DEFAULT_VARIANCE_SHARE: f64 = 0.98;
+
 /// How to build a model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BuildOptions {
@@ -24,10 +33,10 @@ pub struct BuildOptions {
 }
 
 impl Default for BuildOptions {
-    /// 95 % of the variance (seed 003), default Procrustes options.
+    /// [`DEFAULT_VARIANCE_SHARE`] of the variance, default Procrustes options.
     fn default() -> Self {
         BuildOptions {
-            variance_share: 0.95,
+            variance_share: DEFAULT_VARIANCE_SHARE,
             procrustes: ProcrustesOptions::default(),
         }
     }

@@ -17,7 +17,10 @@ mod procrustes;
 mod shipped;
 mod targets;
 
-pub use build::{BuildError, BuildOptions, BuildProgress, BuildReport, BuiltModel, build_model};
+pub use build::{
+    BuildError, BuildOptions, BuildProgress, BuildReport, BuiltModel, DEFAULT_VARIANCE_SHARE,
+    build_model,
+};
 pub use file::{
     FORMAT_VERSION, FileError, MAGIC, Provenance, TorsoModel, decode, encode, validate,
 };
