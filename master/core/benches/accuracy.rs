@@ -7,11 +7,15 @@
 //! true skin and the true skin normal at the probe face's scale (20 mm radius).
 //!
 //! Position error splits into along the true normal (depth: fit and cloud) and across it
-//! (where on the body: correspondence). `--breathing` adds each body's breathing motion
-//! at chest and belly over one breath, model against truth; `--oracle` the landmark error
-//! of the true torso's own projection onto the model (the model's floor); `--profile` the
-//! fitted vertices' error along the body per 50 mm band; `TELEECHO_DETAIL=NAME|all` each
-//! body's error at one target or all.
+//! (where on the body: correspondence); the axis error is also given against the true
+//! normal where the probe landed ("there": the patch method's own error, without the
+//! skin's curvature between the landing and the target). `--breathing` adds each body's
+//! breathing motion at chest and belly over one breath, model against truth; `--oracle`
+//! each target's error on the true torso's own projection onto the model (the model's
+//! floor); `--profile` the fitted vertices' error along the body per 50 mm band;
+//! `TELEECHO_DETAIL=NAME|all` each body's error at one target or all;
+//! `TELEECHO_BODIES=validation` the validation bodies instead of the reported ones;
+//! `--set NAME=VALUE` a fit option (see `support::fit_options`).
 //!
 //! `cargo bench -p teleecho-master-core --bench accuracy [-- --breathing]`;
 //! `TELEECHO_MODEL=FILE` evaluates that model file instead of the shipped one.
@@ -54,6 +58,9 @@ struct TargetError {
     model_m: f64,
     /// Landing probe axis to the true inward normal, radians.
     axis_rad: f64,
+    /// Landing probe axis to the true inward normal where it landed, radians: the patch
+    /// method's own error, without the skin's curvature between there and the target.
+    axis_at_landing_rad: f64,
     /// The error along the bed's x (the patient's left) and y (towards the head), metres.
     bed_xy_m: [f64; 2],
 }
@@ -128,12 +135,16 @@ fn main() {
                 .unwrap();
             let d = landing.surface_point_m - point;
             let depth = d.dot(&normal);
+            let normal_at_landing = truth
+                .outward_normal_near(&landing.surface_point_m, &normal, TRUE_NORMAL_RADIUS_M)
+                .unwrap_or(normal);
             let e = TargetError {
                 position_m: d.norm(),
                 depth_m: depth,
                 across_m: (d - normal * depth).norm(),
                 model_m: (goal.point_m - point).norm(),
                 axis_rad: landing.outward_normal.angle(&normal),
+                axis_at_landing_rad: landing.outward_normal.angle(&normal_at_landing),
                 bed_xy_m: {
                     let d_bed = rig.robot_base_from_bed.rotation.inverse() * d;
                     [d_bed.x, d_bed.y]
@@ -217,8 +228,8 @@ fn main() {
 
     println!();
     println!(
-        "{:<18} {:>3} {:>14} {:>12} {:>12} {:>12} {:>14}",
-        "target", "n", "position mm", "across mm", "depth mm", "model mm", "axis deg"
+        "{:<18} {:>3} {:>14} {:>12} {:>12} {:>12} {:>14} {:>14}",
+        "target", "n", "position mm", "across mm", "depth mm", "model mm", "axis deg", "there deg"
     );
     let mut all = Vec::new();
     for (name, errors) in &per_target {
@@ -336,20 +347,17 @@ fn print_row(name: &str, errors: &[TargetError]) {
         (mean, var.sqrt())
     };
     let mm = |(m, s): (f64, f64)| format!("{:.1} ± {:.1}", m * 1e3, s * 1e3);
-    let (axis_mean, axis_sd) = stat(&|e| e.axis_rad);
+    let deg = |(m, s): (f64, f64)| format!("{:.1} ± {:.1}", m.to_degrees(), s.to_degrees());
     println!(
-        "{:<18} {:>3} {:>14} {:>12} {:>12} {:>12} {:>14}",
+        "{:<18} {:>3} {:>14} {:>12} {:>12} {:>12} {:>14} {:>14}",
         name,
         errors.len(),
         mm(stat(&|e| e.position_m)),
         mm(stat(&|e| e.across_m)),
         mm(stat(&|e| e.depth_m)),
         mm(stat(&|e| e.model_m)),
-        format!(
-            "{:.1} ± {:.1}",
-            axis_mean.to_degrees(),
-            axis_sd.to_degrees()
-        ),
+        deg(stat(&|e| e.axis_rad)),
+        deg(stat(&|e| e.axis_at_landing_rad)),
     );
 }
 
