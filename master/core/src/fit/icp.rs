@@ -31,7 +31,13 @@ pub struct IcpOptions {
     /// The metric minimised.
     pub metric: IcpMetric,
     /// A model vertex takes part when its normal's z component (robot base frame, up)
-    /// is at least this: the surface the cameras above the bed can see.
+    /// is at least this: the surface the cameras above the bed can see. The default
+    /// -0.3 (up to 17° below the horizontal) takes in the flanks: the ambulance's cameras,
+    /// 45° above the bed on either side, see skin facing down to about 40° below it on
+    /// their side, and only where the cloud has a point with an agreeing normal does a
+    /// vertex pair, so the bed, the arms and the unseen back fall out. 0.3 (the front
+    /// only) left the flank targets to the modes' extrapolation: FAST LUQ 8.8 mm, PLAPS
+    /// 9.3 mm on the accuracy bench, against 6.9 and 7.8 mm with -0.3 (docs/benchmarks.md).
     pub min_up_normal: f64,
     /// Largest angle between the model normal and the cloud's local normal (unsigned),
     /// radians.
@@ -45,12 +51,12 @@ pub struct IcpOptions {
 }
 
 impl Default for IcpOptions {
-    /// Point-to-plane over vertices facing at least 17° above the horizontal, normals
+    /// Point-to-plane over vertices facing at most 17° below the horizontal, normals
     /// within 45°, 10 mm inliers, every vertex, steps up to 0.2 rad.
     fn default() -> Self {
         IcpOptions {
             metric: IcpMetric::PointToPlane,
-            min_up_normal: 0.3,
+            min_up_normal: -0.3,
             max_normal_angle_rad: 45f64.to_radians(),
             inlier_m: 0.010,
             stride: 1,

@@ -14,7 +14,8 @@
 //! 3. Rigid ICP ([`IcpMetric`]: point-to-plane by default, point-to-point available) of
 //!    the model's camera-facing vertices, robust by a distance gate, a normal-agreement
 //!    test and Tukey weights (bed edges, arms, the robot arm).
-//! 4. Shape update by normal shooting on the front, Procrustes
+//! 4. Shape update by normal shooting on the camera-visible surface (the front and the
+//!    flanks as far as the side cameras see them, [`IcpOptions::min_up_normal`]), Procrustes
 //!    (`teleecho_geometry::fit_rigid_weighted`), weighted projection with the model's
 //!    prior, clamp to ±3 sd, synthesis; alternated with ICP. Acquisition runs it from
 //!    several torso lengths (steps along the shape-space direction that lengthens the
