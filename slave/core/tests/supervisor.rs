@@ -216,50 +216,39 @@ fn link_loss_voids_plans_and_refuses_new_ones_until_restored() {
 }
 
 #[test]
-fn a_link_lost_on_the_patient_is_assumed_a_retraction_never_a_hold() {
+fn a_stop_on_the_patient_is_assumed_a_retraction_never_a_hold() {
     use teleecho_slave_core::robot::ControllerEvent;
-    for (loop_mode, assumed) in [
-        (RobotMode::Contact, RobotMode::Retracting),
-        (RobotMode::Approaching, RobotMode::Retracting),
-        (RobotMode::Retracting, RobotMode::Retracting),
-        (RobotMode::Moving, RobotMode::Holding),
-    ] {
-        let mut f = Fixture::new();
-        f.supervisor
-            .on_controller_event(&ControllerEvent::ModeChanged {
-                mode: loop_mode,
-                requests_handled: 0,
-            });
-        f.supervisor.on_link_lost(&mut f.exec);
-        // The loop lifts the probe off the patient; until it reports, the status must not
-        // say the arm is at rest.
-        assert_eq!(f.supervisor.mode(), assumed, "from {loop_mode:?}");
-    }
-}
-
-#[test]
-fn an_abort_on_the_patient_is_assumed_a_retraction_never_a_hold() {
-    use teleecho_slave_core::robot::ControllerEvent;
-    for (loop_mode, assumed) in [
-        (RobotMode::Contact, RobotMode::Retracting),
-        (RobotMode::Scanning, RobotMode::Retracting),
-        (RobotMode::Approaching, RobotMode::Retracting),
-        (RobotMode::Retracting, RobotMode::Retracting),
-        (RobotMode::Moving, RobotMode::Holding),
-    ] {
-        let mut f = Fixture::new();
-        f.supervisor
-            .on_controller_event(&ControllerEvent::ModeChanged {
-                mode: loop_mode,
-                requests_handled: 0,
-            });
-        assert_eq!(
-            f.handle(1, CommandBody::Abort(Abort { plan_id: None })),
-            Ok(())
-        );
-        assert_eq!(f.drain(), vec![ExecRequest::Abort]);
-        // The loop lifts the probe off the patient (controller: an abort while pressing
-        // retracts); until it reports, the status must not say the arm is at rest.
-        assert_eq!(f.supervisor.mode(), assumed, "from {loop_mode:?}");
+    for abort in [false, true] {
+        for (loop_mode, assumed) in [
+            (RobotMode::Contact, RobotMode::Retracting),
+            (RobotMode::Scanning, RobotMode::Retracting),
+            (RobotMode::Approaching, RobotMode::Retracting),
+            (RobotMode::Retracting, RobotMode::Retracting),
+            (RobotMode::Moving, RobotMode::Holding),
+        ] {
+            let mut f = Fixture::new();
+            f.supervisor
+                .on_controller_event(&ControllerEvent::ModeChanged {
+                    mode: loop_mode,
+                    requests_handled: 0,
+                });
+            if abort {
+                assert_eq!(
+                    f.handle(1, CommandBody::Abort(Abort { plan_id: None })),
+                    Ok(())
+                );
+                assert_eq!(f.drain(), vec![ExecRequest::Abort]);
+            } else {
+                f.supervisor.on_link_lost(&mut f.exec);
+            }
+            // The loop lifts the probe off the patient (an abort or a lost link while
+            // pressing retracts); until it reports, the status must not say the arm is
+            // at rest.
+            assert_eq!(
+                f.supervisor.mode(),
+                assumed,
+                "from {loop_mode:?}, abort {abort}"
+            );
+        }
     }
 }

@@ -135,7 +135,6 @@ pub fn eval_model() -> EvalModel {
 /// Ten bodies outside the training grid: other parameter values, race mixes and local
 /// torso targets (waist, bust, belly, ...).
 pub fn unseen_bodies() -> Vec<(String, BodyMesh)> {
-    let local = |s: &str| s.parse::<LocalTargets>().unwrap();
     let specs: [(BodyParams, &str); 10] = [
         (params(0.3, 0.65, 0.45, 0.65, 0.55, 0.4), ""),
         (params(0.9, 0.4, 0.6, 0.35, 0.45, 0.7), "waist=0.4"),
@@ -151,17 +150,27 @@ pub fn unseen_bodies() -> Vec<(String, BodyMesh)> {
         (params(0.2, 0.45, 0.65, 0.5, 0.5, 0.9), "hips=0.5"),
         (params(0.85, 0.5, 0.2, 0.55, 0.7, 0.2), "torso_width=0.3"),
     ];
+    synthesize_all("body", &specs, |i| RaceMix {
+        african: (i % 3) as f64,
+        asian: ((i + 1) % 3) as f64,
+        caucasian: 1.0,
+    })
+}
+
+/// The bodies of `specs` (macro parameters, local targets as `name=value,...`), the i-th
+/// of race mix `race(i)`, labelled `{prefix}{i} {parameters} {local targets}`.
+fn synthesize_all(
+    prefix: &str,
+    specs: &[(BodyParams, &str)],
+    race: impl Fn(usize) -> RaceMix,
+) -> Vec<(String, BodyMesh)> {
     specs
         .iter()
         .enumerate()
         .map(|(i, (p, l))| {
-            let race = RaceMix {
-                african: (i % 3) as f64,
-                asian: ((i + 1) % 3) as f64,
-                caucasian: 1.0,
-            };
-            let body = synthesize_with_local(p, &race, &local(l)).unwrap();
-            (format!("body{i} {p:?} {l}"), body)
+            let local = l.parse::<LocalTargets>().unwrap();
+            let body = synthesize_with_local(p, &race(i), &local).unwrap();
+            (format!("{prefix}{i} {p:?} {l}"), body)
         })
         .collect()
 }
@@ -170,7 +179,6 @@ pub fn unseen_bodies() -> Vec<(String, BodyMesh)> {
 /// settings on (`TELEECHO_BODIES=validation`), so the figures reported on the unseen
 /// bodies are not tuned on them.
 pub fn validation_bodies() -> Vec<(String, BodyMesh)> {
-    let local = |s: &str| s.parse::<LocalTargets>().unwrap();
     let specs: [(BodyParams, &str); 10] = [
         (params(0.15, 0.5, 0.55, 0.45, 0.6, 0.55), "underbust=0.4"),
         (params(0.7, 0.8, 0.4, 0.7, 0.4, 0.35), "nape_to_waist=0.4"),
@@ -186,19 +194,11 @@ pub fn validation_bodies() -> Vec<(String, BodyMesh)> {
         (params(0.4, 0.6, 0.65, 0.75, 0.5, 0.3), "hip_width=0.4"),
         (params(0.65, 0.75, 0.35, 0.5, 0.65, 0.8), "dorsi=0.4"),
     ];
-    specs
-        .iter()
-        .enumerate()
-        .map(|(i, (p, l))| {
-            let race = RaceMix {
-                african: ((i + 2) % 3) as f64,
-                asian: 1.0,
-                caucasian: (i % 3) as f64,
-            };
-            let body = synthesize_with_local(p, &race, &local(l)).unwrap();
-            (format!("val{i} {p:?} {l}"), body)
-        })
-        .collect()
+    synthesize_all("val", &specs, |i| RaceMix {
+        african: ((i + 2) % 3) as f64,
+        asian: 1.0,
+        caucasian: (i % 3) as f64,
+    })
 }
 
 /// The simulated ambulance's cameras rendering one world into streamed clouds.
