@@ -1,0 +1,9 @@
+//! Device implementations, one file each, with their sans-IO mappings split out.
+
+pub mod gamepad;
+pub mod gamepad_map;
+pub mod mouse_keyboard;
+pub mod scripted;
+pub mod spacemouse;
+pub mod spacemouse_map;
+pub mod spnav;
