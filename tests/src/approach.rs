@@ -45,7 +45,7 @@ pub fn scenario(seed: u64) -> Scenario {
     let body = BodyParams {
         gender: rng.random_range(0.0..=1.0),
         // Adolescents (about 13-17 years) to older adults.
-        age: if seed % 4 == 0 {
+        age: if seed.is_multiple_of(4) {
             rng.random_range(0.22..0.32)
         } else {
             rng.random_range(0.4..0.8)

@@ -385,11 +385,10 @@ fn info(args: &ModelInfoArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         p.date.as_deref().unwrap_or("not recorded")
     )?;
     let mut training = p.training.clone();
-    if let Some(obj) = training.as_object_mut() {
-        if obj.remove("bodies").is_some() {
+    if let Some(obj) = training.as_object_mut()
+        && obj.remove("bodies").is_some() {
             obj.insert("bodies".into(), "(per-body parameters: --json)".into());
         }
-    }
     writeln!(
         out,
         "source {}: {}",

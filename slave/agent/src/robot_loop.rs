@@ -238,7 +238,7 @@ impl LoopState {
                     self.stats.count_dropped_report();
                 }
             }
-            if tick % SNAPSHOT_EVERY == 0 {
+            if tick.is_multiple_of(SNAPSHOT_EVERY) {
                 // Latest value: if the last one is still unread, this one is not needed.
                 let _ = self.snapshots.try_send(FromRobot::Snapshot {
                     status: self.controller.status(),
@@ -277,7 +277,7 @@ impl LoopState {
             return;
         };
         let stamp = Time::from_micros((now_s * 1e6) as u64);
-        if tick % POSE_EVERY == 0 {
+        if tick.is_multiple_of(POSE_EVERY) {
             let pose = PoseStamped {
                 header: Header {
                     stamp,
@@ -287,7 +287,7 @@ impl LoopState {
             };
             telemetry.feed.try_publish(TelemetrySample::ProbePose(pose));
         }
-        if tick % WRENCH_EVERY == 0 {
+        if tick.is_multiple_of(WRENCH_EVERY) {
             let vector = |v: &nalgebra::Vector3<f64>| ros2::Vector3 {
                 x: v.x,
                 y: v.y,

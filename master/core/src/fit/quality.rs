@@ -133,15 +133,14 @@ pub(crate) fn verdict(
     limits: &QualityLimits,
 ) -> Option<Untrustworthy> {
     let share = inlier_share(residuals);
-    if let Some((jump_m, jump_rad)) = jump {
-        if jump_m.is_nan()
+    if let Some((jump_m, jump_rad)) = jump
+        && (jump_m.is_nan()
             || jump_rad.is_nan()
             || jump_m > limits.max_jump_m
-            || jump_rad > limits.max_jump_rad
+            || jump_rad > limits.max_jump_rad)
         {
             return Some(Untrustworthy::Diverged { jump_m, jump_rad });
         }
-    }
     if share.is_nan() || share < limits.min_inlier_share {
         return Some(Untrustworthy::TooFewInliers {
             share,
