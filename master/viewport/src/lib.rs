@@ -1,2 +1,94 @@
 //! The console's 3-D viewport: an orbit camera and an OpenGL scene renderer drawn inside
 //! egui through a glow paint callback.
+//!
+//! The sonographer sees the patient's point cloud, the fitted torso mesh (transparent),
+//! the planned arc, the haptic cursor and the probe, and turns the view with the mouse.
+//! The renderer draws through `egui_glow::CallbackFn` because the egui painter measured
+//! too slow for 30k points on llvmpipe (issue 6: ~32 ms against ~22 ms per frame).
+//!
+//! # Requirements on the app
+//!
+//! - eframe with the glow renderer (`eframe::Renderer::Glow`), and
+//!   **`NativeOptions::depth_buffer = 24`**: the default (0) gives a framebuffer without a
+//!   depth attachment, and then depth testing silently does nothing (everything draws in
+//!   submission order).
+//! - Build the [`Viewport3d`] once, from `eframe::CreationContext::gl`, and call
+//!   [`Viewport3d::destroy`] from `eframe::App::on_exit`.
+//! - Without a GL context (egui_kittest, other backends) use [`show_without_gl`], which
+//!   takes the same space and the same camera input.
+//!
+//! # Frames and units
+//!
+//! Everything is in the world frame (the robot base frame, z up), in metres. The patient
+//! frame (`world_from_patient`, the bed frame of `docs/frames.md`) has x to the patient's
+//! left, y towards the head and z up from the bed; [`View`]s and [`colours_by_height`] use
+//! it.
+//!
+//! # Drawing order
+//!
+//! Opaque first with depth writes: the cloud, opaque meshes, spheres, the probe; then the
+//! lines (depth-tested, so the skin hides what is behind it); then transparent meshes far
+//! to near without depth writes, so the torso tints the arc but never hides it.
+
+/// The egui this crate's API is written against (eframe's), re-exported so callers and
+/// tests name the same version.
+pub use eframe::egui;
+
+mod camera;
+mod geometry;
+mod renderer;
+mod scene;
+
+pub use camera::{
+    FRONT_VIEW_PITCH_RAD, MAX_DISTANCE_M, MIN_DISTANCE_M, ORBIT_RAD_PER_POINT, OrbitCamera,
+    PITCH_LIMIT_RAD, SIDE_VIEW_PITCH_RAD, View, ZOOM_PER_SCROLL_POINT, handle_camera_input,
+};
+pub use geometry::{
+    PROBE_BODY_M, PROBE_HANDLE_M, ProbeModel, ProbePart, ShadedMesh, icosphere, probe_model,
+};
+pub use renderer::{DEFAULT_LINE_WIDTH_PX, Viewport3d, ViewportError};
+pub use scene::{
+    HEIGHT_RAMP, LineLayer, MeshLayer, PointLayer, Scene, Sphere, colours_by_height, turbo,
+};
+
+/// Takes the rest of `ui`'s space for a viewport without GL: handles the camera input
+/// exactly as [`Viewport3d::show`] does and paints a placeholder text, for when no GL
+/// context exists (egui_kittest tests, other backends).
+pub fn show_without_gl(ui: &mut egui::Ui, camera: &mut OrbitCamera) -> egui::Response {
+    let size = ui.available_size();
+    show_without_gl_sized(ui, size, camera)
+}
+
+/// [`show_without_gl`] with an explicit size (egui points).
+pub fn show_without_gl_sized(
+    ui: &mut egui::Ui,
+    size: egui::Vec2,
+    camera: &mut OrbitCamera,
+) -> egui::Response {
+    let response = allocate_viewport(ui, size, camera, Scene::default().background);
+    ui.painter().text(
+        response.rect.center(),
+        egui::Align2::CENTER_CENTER,
+        "3-D view needs OpenGL (glow)",
+        egui::FontId::proportional(14.0),
+        ui.visuals().weak_text_color(),
+    );
+    response
+}
+
+/// What both viewports share: allocates `size` (non-finite or negative parts fall back to
+/// a usable size) sensing clicks and drags, moves the camera from the input, and fills the
+/// background.
+fn allocate_viewport(
+    ui: &mut egui::Ui,
+    size: egui::Vec2,
+    camera: &mut OrbitCamera,
+    background: egui::Color32,
+) -> egui::Response {
+    let sane = |v: f32, fallback: f32| if v.is_finite() { v.max(0.0) } else { fallback };
+    let size = egui::vec2(sane(size.x, 400.0), sane(size.y, 300.0));
+    let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+    handle_camera_input(ui, &response, camera);
+    ui.painter().rect_filled(rect, 0.0, background);
+    response
+}
