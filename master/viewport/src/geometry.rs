@@ -2,7 +2,7 @@
 //! uploads (index validation, vertex normals). Pure code, testable without GL.
 
 use eframe::egui;
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Point3, Vector3};
 
 /// A shaded vertex as uploaded: position then unit normal, both in the model frame.
 pub type ShadedVertex = [f32; 6];
@@ -261,10 +261,15 @@ pub type LineVertex = [u32; 8];
 
 /// Turns polylines into screen-facing strips: two triangles (six vertices) per segment
 /// whose ends are both finite, so a non-finite point breaks the line. Missing colours are
-/// white.
+/// white. Segments are clipped to the camera's near plane (`near_m` in front of the eye,
+/// along the view frame's -z): the shader's screen-space offset needs both ends in front
+/// of the eye.
 pub fn line_vertices<'a>(
     lines: impl IntoIterator<Item = (&'a [[f32; 3]], &'a [egui::Color32])>,
+    view_from_world: &Isometry3<f32>,
+    near_m: f32,
 ) -> Vec<LineVertex> {
+    let depth = |p: [f32; 3]| -(view_from_world * Point3::from(p)).z;
     let mut out = Vec::new();
     for (points, colours) in lines {
         let colour = |i: usize| {
@@ -272,9 +277,23 @@ pub fn line_vertices<'a>(
             u32::from_ne_bytes(c.to_array())
         };
         for (i, seg) in points.windows(2).enumerate() {
-            let (a, b) = (seg[0], seg[1]);
+            let (mut a, mut b) = (seg[0], seg[1]);
             if !a.iter().chain(&b).all(|v| v.is_finite()) {
                 continue;
+            }
+            let (da, db) = (depth(a), depth(b));
+            if da < near_m && db < near_m || !(da.is_finite() && db.is_finite()) {
+                continue;
+            }
+            let towards = |from: [f32; 3], to: [f32; 3], t: f32| {
+                [0, 1, 2].map(|k| from[k] + (to[k] - from[k]) * t)
+            };
+            // Move the end behind the near plane onto it (a hair in front).
+            let near = near_m * 1.001;
+            if da < near_m {
+                a = towards(a, b, (near - da) / (db - da));
+            } else if db < near_m {
+                b = towards(b, a, (near - db) / (da - db));
             }
             let v = |this: [f32; 3], other: [f32; 3], side: f32, colour: u32| -> LineVertex {
                 [
@@ -420,12 +439,23 @@ mod tests {
             [3.0, 0.0, 0.0],
         ];
         let col = [egui::Color32::RED];
-        let v = line_vertices([(&pts[..], &col[..])]);
+        // A camera 10 m out on +z looking down at the line.
+        let view_from_world = Isometry3::translation(0.0, 0.0, -10.0);
+        let v = line_vertices([(&pts[..], &col[..])], &view_from_world, 0.1);
         // Segments 0-1 and 3-4 survive; 1-2 and 2-3 touch the NaN.
         assert_eq!(v.len(), 12);
         assert_eq!(v[0][7].to_ne_bytes(), egui::Color32::RED.to_array());
         assert_eq!(v[2][7].to_ne_bytes(), egui::Color32::WHITE.to_array());
-        assert!(line_vertices([(&pts[..1], &col[..])]).is_empty());
-        assert!(line_vertices(std::iter::empty()).is_empty());
+        assert!(line_vertices([(&pts[..1], &col[..])], &view_from_world, 0.1).is_empty());
+        assert!(line_vertices(std::iter::empty(), &view_from_world, 0.1).is_empty());
+
+        // A segment from in front of the eye to behind it is cut at the near plane; one
+        // wholly behind is dropped.
+        let through = [[0.0, 0.0, 5.0], [0.0, 0.0, 15.0], [0.0, 0.0, 20.0]];
+        let v = line_vertices([(&through[..], &col[..])], &view_from_world, 0.1);
+        assert_eq!(v.len(), 6);
+        let z_of = |v: &LineVertex| f32::from_bits(v[2]);
+        let far_end = v.iter().map(z_of).fold(f32::MIN, f32::max);
+        assert!((far_end - 9.9).abs() < 1e-3, "{far_end}");
     }
 }

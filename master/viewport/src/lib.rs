@@ -29,6 +29,16 @@
 //! Opaque first with depth writes: the cloud, opaque meshes, spheres, the probe; then the
 //! lines (depth-tested, so the skin hides what is behind it); then transparent meshes far
 //! to near without depth writes, so the torso tints the arc but never hides it.
+//!
+//! # Limitations
+//!
+//! - Transparent meshes are sorted by their bounding-box centres, not per triangle: two
+//!   interpenetrating transparent meshes blend in an order-dependent way.
+//! - One [`Viewport3d`] caches one scene's uploads; two viewports showing different scenes
+//!   each need their own, or they re-upload every frame.
+//! - Lines are strips of constant screen width with no joins; at 3 px the corners of a
+//!   sampled arc do not show.
+//! - Spheres and the probe are opaque (their colour's alpha is ignored).
 
 /// The egui this crate's API is written against (eframe's), re-exported so callers and
 /// tests name the same version.
@@ -91,4 +101,84 @@ fn allocate_viewport(
     handle_camera_input(ui, &response, camera);
     ui.painter().rect_filled(rect, 0.0, background);
     response
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point3;
+
+    /// Runs `frames` headless egui frames with the viewport filling the screen, feeding
+    /// `events(frame)` each frame.
+    fn run(camera: &mut OrbitCamera, frames: usize, events: impl Fn(usize) -> Vec<egui::Event>) {
+        let ctx = egui::Context::default();
+        let screen = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(800.0, 600.0));
+        for frame in 0..frames {
+            let input = egui::RawInput {
+                screen_rect: Some(screen),
+                events: events(frame),
+                ..Default::default()
+            };
+            let mut output = ctx.run_ui(input, |ui| {
+                show_without_gl(ui, camera);
+            });
+            // No renderer takes the font textures; egui asserts that someone did.
+            output.textures_delta.clear();
+        }
+    }
+
+    fn drag(button: egui::PointerButton) -> impl Fn(usize) -> Vec<egui::Event> {
+        move |frame| {
+            let at = |x: f32| egui::pos2(400.0 + x, 300.0);
+            let press = |pos, pressed| egui::Event::PointerButton {
+                pos,
+                button,
+                pressed,
+                modifiers: egui::Modifiers::NONE,
+            };
+            match frame {
+                0 => vec![egui::Event::PointerMoved(at(0.0))],
+                1 => vec![press(at(0.0), true)],
+                2..=6 => vec![egui::Event::PointerMoved(at(20.0 * (frame - 1) as f32))],
+                7 => vec![press(at(100.0), false)],
+                _ => vec![],
+            }
+        }
+    }
+
+    #[test]
+    fn primary_drag_orbits_secondary_drag_pans() {
+        let start = OrbitCamera::looking_at(Point3::origin(), 1.0);
+        let mut cam = start;
+        run(&mut cam, 9, drag(egui::PointerButton::Primary));
+        assert!(
+            cam.yaw_rad < start.yaw_rad - 0.1,
+            "drag right turns the view"
+        );
+        assert_eq!(cam.target_m, start.target_m);
+
+        let mut cam = start;
+        run(&mut cam, 9, drag(egui::PointerButton::Secondary));
+        assert_eq!(cam.yaw_rad, start.yaw_rad);
+        assert!((cam.target_m - start.target_m).norm() > 0.01, "pans");
+
+        let mut cam = start;
+        run(&mut cam, 40, |frame| {
+            let mut e = vec![egui::Event::PointerMoved(egui::pos2(400.0, 300.0))];
+            if frame == 1 {
+                e.push(egui::Event::MouseWheel {
+                    unit: egui::MouseWheelUnit::Point,
+                    delta: egui::vec2(0.0, 100.0),
+                    phase: egui::TouchPhase::Move,
+                    source: egui::MouseWheelSource::Wheel,
+                    modifiers: egui::Modifiers::NONE,
+                });
+            }
+            e
+        });
+        assert!(
+            cam.distance_m < 0.9 * start.distance_m,
+            "scroll up zooms in"
+        );
+    }
 }

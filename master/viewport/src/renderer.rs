@@ -654,6 +654,8 @@ impl Gpu {
                 .lines
                 .iter()
                 .map(|l| (&l.points_m[..], &l.colours[..])),
+            &frame.camera.view_from_world(),
+            frame.camera.clip_planes_m().0,
         );
         self.lines.upload_vertices(gl, &vertices);
     }

@@ -9,7 +9,7 @@ use eframe::egui;
 use nalgebra::{Isometry3, Point3};
 
 /// The point cloud (the RGB-D cameras' merged cloud), drawn as opaque square points.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct PointLayer {
     /// Point positions in the world frame (m). Non-finite points are skipped.
     pub positions_m: Arc<Vec<[f32; 3]>>,
@@ -19,9 +19,21 @@ pub struct PointLayer {
     /// Changes whenever `positions_m` or `colours` change; the renderer re-uploads the
     /// cloud only when it differs from the last one uploaded.
     pub version: u64,
-    /// Point side in egui points (scaled by pixels per point); bigger points cost fill
-    /// rate on llvmpipe.
+    /// Point side in egui points (scaled by pixels per point), clamped to [1, 64]; bigger
+    /// points cost fill rate on llvmpipe (issue 6: 1 px 18.4 ms, 2 px 19.3, 4 px 22.4).
     pub size_px: f32,
+}
+
+impl Default for PointLayer {
+    /// An empty cloud with 2 px points, the size the spike measured.
+    fn default() -> Self {
+        PointLayer {
+            positions_m: Arc::default(),
+            colours: Arc::default(),
+            version: 0,
+            size_px: 2.0,
+        }
+    }
 }
 
 /// A triangle mesh (the fitted torso skin), one colour, Lambert-shaded.
