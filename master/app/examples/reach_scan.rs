@@ -413,9 +413,10 @@ fn evaluate(
         }
     }
     if let Some(j) = (0..=JOINTS).max_by_key(|&j| limit_counts[j])
-        && limit_counts[j] > 0 {
-            return Outcome::Limit(j);
-        }
+        && limit_counts[j] > 0
+    {
+        return Outcome::Limit(j);
+    }
     // Inside the data-sheet limits but not their 5 degree band: which joint needs the band?
     let bare = Arm {
         joint_margin_rad: 0.0,

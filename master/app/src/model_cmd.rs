@@ -386,9 +386,10 @@ fn info(args: &ModelInfoArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     )?;
     let mut training = p.training.clone();
     if let Some(obj) = training.as_object_mut()
-        && obj.remove("bodies").is_some() {
-            obj.insert("bodies".into(), "(per-body parameters: --json)".into());
-        }
+        && obj.remove("bodies").is_some()
+    {
+        obj.insert("bodies".into(), "(per-body parameters: --json)".into());
+    }
     writeln!(
         out,
         "source {}: {}",

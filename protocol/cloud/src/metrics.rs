@@ -105,9 +105,10 @@ impl<'a> Grid<'a> {
         // Sparse neighbourhoods and queries far outside the bounds fall back to a scan.
         for ring in 0..=self.max_ring.min(MAX_RINGS) {
             if let Some((_, d)) = best
-                && d <= (ring - 1) as f64 * self.cell_m {
-                    return best;
-                }
+                && d <= (ring - 1) as f64 * self.cell_m
+            {
+                return best;
+            }
             self.visit_ring(centre, ring, |i| {
                 let d = distance_sq(q, &self.points[i]).sqrt();
                 if best.is_none_or(|(_, bd)| d < bd) {

@@ -431,15 +431,17 @@ fn best_length(
         }
     };
     let refine = options.acquire_length_refine_sd;
-    if grid.len() > 1 && refine > 0.0
-        && let Some(k) = best(&fits) {
-            let centre = fits[k].0;
-            for sd in [centre - refine, centre + refine] {
-                if !fits.iter().any(|f| (f.0 - sd).abs() < 1e-9) {
-                    run(sd, &mut fits);
-                }
+    if grid.len() > 1
+        && refine > 0.0
+        && let Some(k) = best(&fits)
+    {
+        let centre = fits[k].0;
+        for sd in [centre - refine, centre + refine] {
+            if !fits.iter().any(|f| (f.0 - sd).abs() < 1e-9) {
+                run(sd, &mut fits);
             }
         }
+    }
     match best(&fits) {
         Some(k) => Ok(fits.swap_remove(k).2),
         None => Err(last_error.unwrap_or(FitError::TooFewCorrespondences {

@@ -138,9 +138,9 @@ pub(crate) fn verdict(
             || jump_rad.is_nan()
             || jump_m > limits.max_jump_m
             || jump_rad > limits.max_jump_rad)
-        {
-            return Some(Untrustworthy::Diverged { jump_m, jump_rad });
-        }
+    {
+        return Some(Untrustworthy::Diverged { jump_m, jump_rad });
+    }
     if share.is_nan() || share < limits.min_inlier_share {
         return Some(Untrustworthy::TooFewInliers {
             share,

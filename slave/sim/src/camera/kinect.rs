@@ -278,9 +278,11 @@ impl KinectModel {
                 continue;
             }
             if let Some((c0, inv_span)) = grazing
-                && cos < c0 && rng.random::<f32>() < (c0 - cos) * inv_span {
-                    continue;
-                }
+                && cos < c0
+                && rng.random::<f32>() < (c0 - cos) * inv_span
+            {
+                continue;
+            }
             let z_m = sensor.measure(self, f64::from(z), f64::from(cos), rng);
             if z_m >= self.min_depth_m && z_m <= self.max_depth_m {
                 // In range, so positive and far below 65.535 m: `+ 0.5` then `as` rounds.

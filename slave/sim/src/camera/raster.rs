@@ -344,10 +344,11 @@ impl Raster {
                     let izf = iz as f32;
                     if let (Some(depth), Some(tri)) =
                         (self.inv_depth.get_mut(i), self.triangle.get_mut(i))
-                        && izf > *depth {
-                            *depth = izf;
-                            *tri = id;
-                        }
+                        && izf > *depth
+                    {
+                        *depth = izf;
+                        *tri = id;
+                    }
                 }
                 for (e, s) in e.iter_mut().zip(&step_u) {
                     *e += s;
