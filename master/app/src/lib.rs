@@ -10,6 +10,8 @@ pub mod exam;
 pub mod headless;
 pub mod loopback;
 pub mod model_cmd;
+pub mod planning;
+mod reach;
 pub mod stream;
 
 pub use console::{Console, ConsoleError, ConsoleOptions};

@@ -6,7 +6,6 @@
 //! landing and the contact, retracts, and goes on. The report (`report.rs`) compares each
 //! landing with the simulator's ground truth (`truth.rs`).
 
-mod reach;
 pub mod report;
 mod truth;
 
@@ -15,13 +14,12 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Point3, Vector3};
 use teleecho_link::clock;
 use teleecho_master_core::MasterEvent;
 use teleecho_master_core::fit::{Fit, FitOptions, Tracker};
 use teleecho_master_core::plan::{
-    LandingConfig, ObstacleSet, PlannerConfig, SurfaceCloud, TargetGoal, isometry_from_pose,
-    min_plan_clearance_m,
+    ObstacleSet, PlannerConfig, TargetGoal, isometry_from_pose, min_plan_clearance_m,
 };
 use teleecho_master_core::shape::{ModelLandmark, Protocol, TorsoModel};
 use teleecho_protocol::{PlanId, RobotState};
@@ -39,15 +37,6 @@ const SETTLE_FRAMES: usize = 15;
 const FRAMES_PER_TARGET: usize = 10;
 /// How long to wait for one cloud frame.
 const FRAME_TIMEOUT: Duration = Duration::from_secs(5);
-/// Cloud points within this distance of the probe's axis segment are the probe and the
-/// arm's wrist, not the patient (the console's self-filter for obstacles), metres.
-const SELF_FILTER_RADIUS_M: f64 = 0.07;
-/// How far back along the probe axis the self-filter reaches, metres.
-const SELF_FILTER_LENGTH_M: f64 = 0.45;
-/// How far in front of the probe face the self-filter reaches (the cloud's voxel and noise
-/// around the face), metres.
-const SELF_FILTER_FRONT_M: f64 = 0.01;
-
 /// What the exam runs.
 #[derive(Debug, Clone)]
 pub struct ExamOptions {
@@ -272,37 +261,21 @@ async fn visit(
         }
     };
     let state = robot_state(console).await?;
-    let start = isometry_from_pose(&state.robot_base_from_probe_tip);
-    let cloud_points = patient_points(&frame.cloud.points_m, &start);
-    let limits = teleecho_slave_core::robot::ControllerConfig::default().limits;
-    let arm = teleecho_slave_core::robot::kinematics::Arm {
-        joint_margin_rad: limits.joint_margin_rad,
-        ..*world.robot.arm()
+    let request = crate::planning::PlanRequest {
+        goal,
+        plan_id,
+        label: format!("{} {}", options.protocol.as_str(), landmark.name),
+        state,
+        cloud_m: frame.cloud.points_m.clone(),
+        fitted_m: fitted,
+        triangles: shape.triangles.clone(),
+        arm: crate::planning::arm_for_plans(world.robot.arm()),
     };
     let config = PlannerConfig::default();
-    let label = format!("{} {}", options.protocol.as_str(), landmark.name);
-    let job = {
-        let (triangles, config) = (shape.triangles.clone(), config.clone());
-        move || {
-            // The skin the arm hides from the cameras is taken from the fitted surface.
-            let surface =
-                SurfaceCloud::new(&cloud_points, 0.02).with_hidden_fill(&fitted, &triangles);
-            let obstacles = ObstacleSet::new(&fitted, &triangles, &cloud_points, 0.005, 0.02);
-            let mut reach = reach::IkReach::new(arm, state.joint_positions_rad);
-            goal.plan(
-                plan_id,
-                &label,
-                &start,
-                &surface,
-                &obstacles,
-                &mut reach,
-                &LandingConfig::default(),
-                &config,
-            )
-        }
-    };
     // Planning takes up to a second: off the async task, with the session driven meanwhile.
-    let planned = drive(console, tokio::task::spawn_blocking(job)).await??;
+    let planned = drive(console, tokio::task::spawn_blocking(move || request.run()))
+        .await??
+        .map(|planned| planned.landing);
     let planned = match planned {
         Ok(planned) => planned,
         Err(refusal) => {
@@ -384,31 +357,6 @@ async fn visit(
         report.problem = Some(format!("{:?}: {}", fault.code, fault.detail));
     }
     Ok(report)
-}
-
-/// The cloud without the probe and the wrist (points near the probe's axis behind its
-/// face), and without non-finite points.
-fn patient_points(
-    points_m: &[[f32; 3]],
-    robot_base_from_probe_tip: &Isometry3<f64>,
-) -> Vec<Point3<f64>> {
-    let tip = Point3::from(robot_base_from_probe_tip.translation.vector);
-    let back = -(robot_base_from_probe_tip.rotation * Vector3::z());
-    points_m
-        .iter()
-        .map(|p| Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
-        .filter(|p| p.coords.iter().all(|c| c.is_finite()))
-        .filter(|p| {
-            // Only what lies behind the probe face can be the probe or the wrist: the
-            // skin in front of a hovering probe is the patient (a cylinder clamped at the
-            // tip cut a hole there, right where the next target's patch lies).
-            let along = (p - tip).dot(&back);
-            if !(-SELF_FILTER_FRONT_M..=SELF_FILTER_LENGTH_M).contains(&along) {
-                return true;
-            }
-            ((tip + back * along) - p).norm() > SELF_FILTER_RADIUS_M
-        })
-        .collect()
 }
 
 /// The newest cloud frame, or an error after [`FRAME_TIMEOUT`].

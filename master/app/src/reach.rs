@@ -1,4 +1,4 @@
-//! The planner's reach model in the loopback exam: the simulated arm's own inverse
+//! The planner's reach model: the simulated arm's own inverse
 //! kinematics (the ambulance checks every plan with the same kinematics, so a plan this
 //! accepts is one the ambulance can run).
 
