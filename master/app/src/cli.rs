@@ -47,10 +47,30 @@ pub struct RunArgs {
     /// The ambulance's name, which its certificate must carry [default: ambulance-1].
     #[arg(long, value_name = "NAME")]
     pub ambulance: Option<String>,
-    /// No window: print a status line each second (the graphical console comes later;
-    /// until then every run is headless).
+    /// No window: print a status line each second, or with `--protocol` run the whole
+    /// exam by itself and write its report. Without it the graphical console opens.
     #[arg(long)]
     pub headless: bool,
+    /// Window: drive the exam of the protocol shown by itself (demos, the screenshot,
+    /// the frame-time benchmark), every step logged as the autopilot's. Never for a
+    /// clinical session.
+    #[arg(long, conflicts_with = "headless")]
+    pub autopilot: bool,
+    /// Window: save a PNG of the window once the first approved plan is halfway (or
+    /// after 3 minutes), then close.
+    #[arg(long, value_name = "FILE", conflicts_with = "headless")]
+    pub screenshot: Option<PathBuf>,
+    /// Window: print the median and p99 frame time over N frames with the full scene,
+    /// then close.
+    #[arg(long, value_name = "N", conflicts_with = "headless")]
+    pub frame_times: Option<usize>,
+    /// Window with `--connect`: the ambulance's zenoh data plane, for its point cloud
+    /// (repeatable) [default: tcp/<the --connect host>:7447].
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_connect: Vec<String>,
+    /// Window with `--connect`: the ambulance's fleet on zenoh [default: fleet].
+    #[arg(long, value_name = "NAME")]
+    pub fleet: Option<String>,
     /// Exit after this many seconds: 0 if the session stayed healthy, 1 if not
     /// [default: run until Ctrl-C; 5 in loopback].
     #[arg(long, value_name = "N")]
@@ -78,10 +98,11 @@ pub struct RunArgs {
     /// Loopback: no zenoh data plane and no point-cloud stream.
     #[arg(long, conflicts_with = "zenoh_listen")]
     pub no_cloud: bool,
-    /// Loopback: run a whole exam of this protocol (fit the torso model to the stream,
-    /// plan, auto-approve, land and hold at each target) and write `--report`.
+    /// With `--headless`: run a whole loopback exam of this protocol (fit the torso model
+    /// to the stream, plan, auto-approve, land and hold at each target) and write
+    /// `--report`. In the window: the protocol shown first.
     #[arg(long, value_name = "PROTOCOL", value_parser = ["fast", "lung", "cardiac"],
-          requires = "loopback", conflicts_with = "no_cloud")]
+          conflicts_with = "no_cloud")]
     pub protocol: Option<String>,
     /// Loopback: the simulated patient, an OBJ mesh in metres in the supine bed frame
     /// [default: an average adult synthesised from MakeHuman].
@@ -93,6 +114,10 @@ pub struct RunArgs {
     /// Loopback: seed of the simulated cameras' noise [default: 7].
     #[arg(long, value_name = "N", requires = "loopback")]
     pub seed: Option<u64>,
+    /// Loopback: the simulated cameras' downsampling voxel edge, millimetres (5 gives
+    /// about 30,000 points a frame) [default: 10].
+    #[arg(long, value_name = "MM", requires = "loopback")]
+    pub voxel_mm: Option<f64>,
     /// The exam's JSON report (with `--protocol`).
     #[arg(long, value_name = "FILE", requires = "protocol")]
     pub report: Option<PathBuf>,
@@ -346,6 +371,13 @@ impl RunArgs {
             let mut cloud = teleecho_slave::sim_cameras::CloudOptions::default();
             if let Some(seed) = self.seed {
                 cloud.seed = seed;
+            }
+            if let Some(mm) = self.voxel_mm {
+                anyhow::ensure!(
+                    mm.is_finite() && (2.0..=50.0).contains(&mm),
+                    "--voxel-mm must be between 2 and 50, got {mm}"
+                );
+                cloud.voxel_m = mm * 1e-3;
             }
             Target::Loopback {
                 zenoh_listen: (!self.no_cloud).then(|| {

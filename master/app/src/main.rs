@@ -8,6 +8,7 @@
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::Parser;
 use std::time::Duration;
 use teleecho_link::FleetFiles;
@@ -18,8 +19,7 @@ use teleecho_master::cli::{
 use teleecho_master::{Console, bench, exam, headless, loopback, stream};
 use teleecho_slave_core::SlaveConfig;
 
-#[tokio::main]
-async fn main() -> ExitCode {
+fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         // Colour codes only for a person at a terminal, not in a log file or a test's
@@ -31,7 +31,148 @@ async fn main() -> ExitCode {
         )
         .init();
     let args = MasterArgs::parse();
-    let result = match args.command {
+    // The window runs on the main thread (the windowing system wants it there); the
+    // session runs on the backend's own runtime.
+    let mut args = args;
+    if args.command.is_none() && !args.run.headless {
+        if has_display() {
+            return report(gui(args.run));
+        }
+        eprintln!(
+            "teleecho-master: no display (DISPLAY and WAYLAND_DISPLAY are unset): running headless{}; \
+             `xvfb-run -a teleecho-master ...` gives the window a virtual one",
+            if args.run.loopback {
+                ", the loopback exam"
+            } else {
+                ""
+            }
+        );
+        args.run.headless = true;
+        if args.run.loopback && !args.run.no_cloud && args.run.protocol.is_none() {
+            // The window's main job, the loopback exam, without the window.
+            args.run.protocol = Some("fast".into());
+        }
+        args.run.autopilot = false;
+        args.run.screenshot = None;
+        args.run.frame_times = None;
+    }
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(runtime) => runtime,
+        Err(error) => return report(Err(error.into())),
+    };
+    report(runtime.block_on(tool_or_headless(args)))
+}
+
+/// Whether a window can open: an X11 or Wayland display is named.
+fn has_display() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|name| std::env::var_os(name).is_some_and(|v| !v.is_empty()))
+}
+
+/// The exit code of a run, printing its error.
+fn report(result: anyhow::Result<ExitCode>) -> ExitCode {
+    match result {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("teleecho-master: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The graphical console: in loopback, connected to a remote ambulance, or idle with its
+/// menus.
+fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
+    use teleecho_master::gui::{app, backend, command, window};
+
+    let probes = window::Probes {
+        screenshot: args.screenshot.clone(),
+        frame_times: args.frame_times,
+    };
+    let autopilot = args.autopilot;
+    let remote_zenoh = args.zenoh_connect.clone();
+    let fleet = args.fleet.clone().unwrap_or_else(|| "fleet".into());
+    let certs = args.certs.clone();
+    let somewhere = args.loopback || args.connect.is_some() || args.config.is_some();
+    let resolved = if somewhere {
+        Some(args.resolve()?)
+    } else {
+        None
+    };
+    let mut options = app::AppOptions {
+        autopilot,
+        ..Default::default()
+    };
+    let (session, link, operator) = match &resolved {
+        Some(r) => (r.session.clone(), r.link, r.operator.clone()),
+        None => (
+            teleecho_master_core::MasterConfig::default(),
+            teleecho_link::LinkSettings::default(),
+            std::env::var("USER").unwrap_or_else(|_| "operator".into()),
+        ),
+    };
+    if let Some(resolved) = resolved {
+        if let Some(exam) = &resolved.exam {
+            options.protocol = exam.protocol;
+        }
+        match resolved.target {
+            Target::Loopback {
+                zenoh_listen,
+                world,
+                cloud,
+            } => {
+                let mut cloud = cloud;
+                // The window can colour the cloud by the cameras' colour.
+                cloud.codec.colour = true;
+                options.loopback = Some(command::LoopbackRequest {
+                    breathing: world.breathing.period_s().is_finite(),
+                    patient: match world.patient {
+                        teleecho_slave::sim::PatientSource::Obj(path) => Some(path),
+                        _ => None,
+                    },
+                    cloud,
+                    zenoh_listen: zenoh_listen
+                        .context("the window needs the point cloud: leave out --no-cloud")?,
+                });
+            }
+            Target::Remote(remote) => {
+                let zenoh_connect = if remote_zenoh.is_empty() {
+                    vec![format!("tcp/{}:7447", remote.remote.ip())]
+                } else {
+                    remote_zenoh
+                };
+                let request = command::RemoteRequest {
+                    address: remote.remote,
+                    ambulance: remote.ambulance,
+                    certs: certs.unwrap_or_default(),
+                    identity: match session.role {
+                        teleecho_protocol::Role::Observer => "observer".into(),
+                        _ => "console".into(),
+                    },
+                    zenoh_connect,
+                    fleet,
+                };
+                options.remote = Some(request);
+                options.connect_on_start = true;
+            }
+        }
+    }
+    let backend = backend::BackendOptions {
+        operator,
+        session,
+        link,
+        model: std::sync::Arc::new(teleecho_master_core::shape::shipped_model()?),
+    };
+    window::run(backend, options, probes)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+async fn tool_or_headless(args: MasterArgs) -> anyhow::Result<ExitCode> {
+    match args.command {
         Some(Tool::Certs(certs_args)) => certs(&certs_args),
         Some(Tool::Ambulances(zenoh)) => ambulances(&zenoh).await,
         Some(Tool::Stream(stream_args)) => stream(&stream_args).await,
@@ -46,13 +187,6 @@ async fn main() -> ExitCode {
             .await
             .map(|()| ExitCode::SUCCESS),
         None => run(args.run).await,
-    };
-    match result {
-        Ok(code) => code,
-        Err(error) => {
-            eprintln!("teleecho-master: {error:#}");
-            ExitCode::from(2)
-        }
     }
 }
 
@@ -210,9 +344,10 @@ fn certs(args: &CertsArgs) -> anyhow::Result<ExitCode> {
 }
 
 async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
-    if !args.headless {
-        eprintln!("teleecho-master: the graphical console is not built yet; running headless");
-    }
+    anyhow::ensure!(
+        args.protocol.is_none() || args.loopback,
+        "--headless --protocol runs the loopback exam: add --loopback"
+    );
     let resolved = args.resolve()?;
     let mut out = std::io::stdout();
     let (options, agent, watcher) = match resolved.target {

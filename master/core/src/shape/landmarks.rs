@@ -13,10 +13,11 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// The exam protocol a landmark belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Protocol {
-    /// Focused assessment with sonography for trauma (FAST).
+    /// Focused assessment with sonography for trauma (FAST); the console opens on it.
+    #[default]
     Fast,
     /// Lung ultrasound, the BLUE protocol's points.
     Lung,
