@@ -8,4 +8,4 @@ mod triangle;
 
 pub use pose::{isometry_from_pose, pose_from_isometry};
 pub use rigid::{RigidFit, RigidFitError, fit_rigid_weighted};
-pub use triangle::{closest_on_triangle, line_triangle};
+pub use triangle::{closest_on_triangle, closest_on_triangle_barycentric, line_triangle};

@@ -13,52 +13,56 @@ pub fn closest_on_triangle(
     b: &Point3<f64>,
     c: &Point3<f64>,
 ) -> Point3<f64> {
+    closest_on_triangle_barycentric(p, a, b, c).0
+}
+
+/// [`closest_on_triangle`] with the point's barycentric coordinates on `(a, b, c)`, for
+/// interpolating vertex data there (the console's smooth surface normals).
+pub fn closest_on_triangle_barycentric(
+    p: &Point3<f64>,
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    c: &Point3<f64>,
+) -> (Point3<f64>, [f64; 3]) {
     let ab = b - a;
     let ac = c - a;
     let ap = p - a;
     let d1 = ab.dot(&ap);
     let d2 = ac.dot(&ap);
     if d1 <= 0.0 && d2 <= 0.0 {
-        return *a;
+        return (*a, [1.0, 0.0, 0.0]);
     }
     let bp = p - b;
     let d3 = ab.dot(&bp);
     let d4 = ac.dot(&bp);
     if d3 >= 0.0 && d4 <= d3 {
-        return *b;
+        return (*b, [0.0, 1.0, 0.0]);
     }
     let vc = d1 * d4 - d3 * d2;
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
         let v = d1 / (d1 - d3);
-        return a + ab * v;
+        return (a + ab * v, [1.0 - v, v, 0.0]);
     }
     let cp = p - c;
     let d5 = ab.dot(&cp);
     let d6 = ac.dot(&cp);
     if d6 >= 0.0 && d5 <= d6 {
-        return *c;
+        return (*c, [0.0, 0.0, 1.0]);
     }
     let vb = d5 * d2 - d1 * d6;
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
         let w = d2 / (d2 - d6);
-        return a + ac * w;
+        return (a + ac * w, [1.0 - w, 0.0, w]);
     }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
         let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return b + (c - b) * w;
+        return (b + (c - b) * w, [0.0, 1.0 - w, w]);
     }
-    let denom = va + vb + vc;
-    if denom.abs() < 1e-300 {
-        // Degenerate (zero-area) triangle that slipped through: nearest vertex.
-        return [*a, *b, *c]
-            .into_iter()
-            .min_by(|x, y| (x - p).norm().total_cmp(&(y - p).norm()))
-            .unwrap_or(*a);
-    }
-    let v = vb / denom;
-    let w = vc / denom;
-    a + ab * v + ac * w
+    let denom = 1.0 / (va + vb + vc);
+    let v = vb * denom;
+    let w = vc * denom;
+    (a + ab * v + ac * w, [1.0 - v - w, v, w])
 }
 
 /// Where the line `origin + t direction` crosses triangle `abc` (Möller-Trumbore, either
@@ -97,6 +101,21 @@ pub fn line_triangle(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_barycentric_closest_point_names_its_region_of_a_right_triangle() {
+        let a = Point3::new(0.0, 0.0, 0.0);
+        let b = Point3::new(1.0, 0.0, 0.0);
+        let c = Point3::new(0.0, 1.0, 0.0);
+        let (q, w) = closest_on_triangle_barycentric(&Point3::new(0.2, 0.2, 1.0), &a, &b, &c);
+        assert!((q - Point3::new(0.2, 0.2, 0.0)).norm() < 1e-12);
+        assert!(w.iter().all(|w| *w > 0.0));
+        let (q, w) = closest_on_triangle_barycentric(&Point3::new(-1.0, -1.0, 0.0), &a, &b, &c);
+        assert_eq!((q, w), (a, [1.0, 0.0, 0.0]));
+        let (q, w) = closest_on_triangle_barycentric(&Point3::new(1.0, 1.0, 0.0), &a, &b, &c);
+        assert!((q - Point3::new(0.5, 0.5, 0.0)).norm() < 1e-12);
+        assert_eq!(w[0], 0.0);
+    }
 
     #[test]
     fn a_line_crosses_a_triangle_on_either_side_of_its_origin() {

@@ -107,6 +107,14 @@ fn click(h: &mut Harness<'static, ConsoleApp>, label: &str) {
     h.run();
 }
 
+fn disconnect(h: &mut Harness<'static, ConsoleApp>) {
+    click(h, "Session");
+    click(h, "Disconnect");
+    wait_until(h, "the session closed", Duration::from_secs(20), |v| {
+        v.connection.phase == Phase::Disconnected
+    });
+}
+
 fn logged(view: &Snapshot, text: &str) -> bool {
     view.log.iter().any(|l| l.text.contains(text))
 }
@@ -327,11 +335,7 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
     wait_until(&mut h, "the e-stop cleared", Duration::from_secs(10), |v| {
         !v.robot.estop_latched
     });
-    click(&mut h, "Session");
-    click(&mut h, "Disconnect");
-    wait_until(&mut h, "the session closed", Duration::from_secs(20), |v| {
-        v.connection.phase == Phase::Disconnected
-    });
+    disconnect(&mut h);
 }
 
 /// A UDP port nothing listens on right now.
@@ -424,9 +428,5 @@ fn the_operator_connects_to_a_remote_ambulance_by_address_and_certificates_and_l
     let view = h.state().view();
     assert_eq!(view.connection.ambulance.as_deref(), Some("ambulance-1"));
     assert!(!view.connection.loopback);
-    click(&mut h, "Session");
-    click(&mut h, "Disconnect");
-    wait_until(&mut h, "the session closed", Duration::from_secs(20), |v| {
-        v.connection.phase == Phase::Disconnected
-    });
+    disconnect(&mut h);
 }

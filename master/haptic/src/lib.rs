@@ -15,7 +15,6 @@ mod mapping;
 mod probe;
 mod rate;
 mod surface;
-mod triangle;
 mod wall;
 
 pub use device::{Buttons, DeviceSample, HapticDevice};

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use nalgebra::{Point3, Unit, Vector3};
 
 use crate::HapticError;
-use crate::triangle::{closest_on_triangle, ray_triangle};
+use teleecho_geometry::{closest_on_triangle_barycentric, line_triangle};
 
 /// A point on the surface found by [`TriangleSurface::closest`] or
 /// [`TriangleSurface::raycast`]: where to put the probe tip and which way is out.
@@ -142,7 +142,7 @@ impl TriangleSurface {
                 }
             }
             let [a, b, c] = self.corners(tri);
-            let (q, weights) = closest_on_triangle(point_m, &a, &b, &c);
+            let (q, weights) = closest_on_triangle_barycentric(point_m, &a, &b, &c);
             let sq = (point_m - q).norm_squared();
             if best.is_none_or(|(_, _, _, best_sq)| sq < best_sq) {
                 best = Some((t, q, weights, sq));
@@ -178,7 +178,8 @@ impl TriangleSurface {
         let mut best: Option<(usize, f64, [f64; 3])> = None;
         for (t, tri) in self.triangles.iter().enumerate() {
             let [a, b, c] = self.corners(tri);
-            if let Some((along, weights)) = ray_triangle(origin_m, direction, &a, &b, &c)
+            if let Some((along, weights)) =
+                line_triangle(origin_m, direction, &a, &b, &c).filter(|(t, _)| *t >= 0.0)
                 && best.is_none_or(|(_, best_along, _)| along < best_along)
             {
                 best = Some((t, along, weights));

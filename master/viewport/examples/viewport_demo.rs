@@ -371,17 +371,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_inner_size([1280.0, 800.0]),
-        renderer: eframe::Renderer::Glow,
-        // Required: without a depth attachment the depth test silently does nothing.
-        depth_buffer: 24,
-        glow_options: egui_glow::GlowConfiguration {
-            vsync: false,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let options = teleecho_viewport::native_options([1280.0, 800.0]);
     let result = eframe::run_native(
         "TeleEcho viewport demo",
         options,

@@ -61,6 +61,22 @@ pub use scene::{
     HEIGHT_RAMP, LineLayer, MeshLayer, PointLayer, Scene, Sphere, colours_by_height, turbo,
 };
 
+/// The window options this viewport needs from eframe: the glow renderer, a 24-bit depth
+/// buffer (eframe's default has none, and then the depth test silently does nothing),
+/// and no vsync, so frame times measure the drawing.
+pub fn native_options(inner_size: [f32; 2]) -> eframe::NativeOptions {
+    eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_inner_size(inner_size),
+        renderer: eframe::Renderer::Glow,
+        depth_buffer: 24,
+        glow_options: egui_glow::GlowConfiguration {
+            vsync: false,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
 /// Takes the rest of `ui`'s space for a viewport without GL: handles the camera input
 /// exactly as [`Viewport3d::show`] does and paints a placeholder text, for when no GL
 /// context exists (egui_kittest tests, other backends).

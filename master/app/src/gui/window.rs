@@ -33,19 +33,8 @@ pub struct Probes {
 
 /// Runs the console's window until it is closed; the backend closes the session then.
 pub fn run(backend: BackendOptions, app: AppOptions, probes: Probes) -> anyhow::Result<()> {
-    let native = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default()
-            .with_title("TeleEcho console")
-            .with_inner_size([1400.0, 900.0]),
-        renderer: eframe::Renderer::Glow,
-        // The 3-D scene tests depth: without a depth buffer it silently draws in order.
-        depth_buffer: 24,
-        glow_options: egui_glow::GlowConfiguration {
-            vsync: false,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let mut native = teleecho_viewport::native_options([1400.0, 900.0]);
+    native.viewport = native.viewport.with_title("TeleEcho console");
     let backend = Backend::spawn(backend)?;
     let closed = Arc::new(AtomicBool::new(false));
     eframe::run_native(
