@@ -51,10 +51,10 @@ pub struct RunArgs {
     /// exam by itself and write its report. Without it the graphical console opens.
     #[arg(long)]
     pub headless: bool,
-    /// Window: drive the exam of the protocol shown by itself (demos, the screenshot,
-    /// the frame-time benchmark), every step logged as the autopilot's. Never for a
-    /// clinical session.
-    #[arg(long, conflicts_with = "headless")]
+    /// Window, loopback only: drive the exam of the protocol shown by itself (demos, the
+    /// screenshot, the frame-time benchmark), every step logged as the autopilot's. The
+    /// console refuses its approvals on any ambulance but the simulated one.
+    #[arg(long, conflicts_with = "headless", requires = "loopback")]
     pub autopilot: bool,
     /// Window: save a PNG of the window once the first approved plan is halfway (or
     /// after 3 minutes), then close.
@@ -62,8 +62,9 @@ pub struct RunArgs {
     pub screenshot: Option<PathBuf>,
     /// Window: print the median and p99 frame time over N frames with the full scene,
     /// then close.
-    #[arg(long, value_name = "N", conflicts_with = "headless")]
-    pub frame_times: Option<usize>,
+    #[arg(long, value_name = "N", conflicts_with = "headless",
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub frame_times: Option<u32>,
     /// Window with `--connect`: the ambulance's zenoh data plane, for its point cloud
     /// (repeatable) [default: tcp/<the --connect host>:7447].
     #[arg(long, value_name = "ENDPOINT")]

@@ -38,6 +38,12 @@ fn main() -> ExitCode {
         if has_display() {
             return report(gui(args.run));
         }
+        if args.run.screenshot.is_some() || args.run.frame_times.is_some() {
+            return report(Err(anyhow::anyhow!(
+                "--screenshot and --frame-times need the window, and there is no display \
+                 (DISPLAY and WAYLAND_DISPLAY are unset): run under `xvfb-run -a`"
+            )));
+        }
         eprintln!(
             "teleecho-master: no display (DISPLAY and WAYLAND_DISPLAY are unset): running headless{}; \
              `xvfb-run -a teleecho-master ...` gives the window a virtual one",
@@ -91,12 +97,20 @@ fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
 
     let probes = window::Probes {
         screenshot: args.screenshot.clone(),
-        frame_times: args.frame_times,
+        frame_times: args.frame_times.map(|n| n as usize),
     };
     let autopilot = args.autopilot;
     let remote_zenoh = args.zenoh_connect.clone();
     let fleet = args.fleet.clone().unwrap_or_else(|| "fleet".into());
-    let certs = args.certs.clone();
+    // The certificate directory as the session resolves it: the flag, else the config
+    // file's.
+    let certs = args.certs.clone().or_else(|| {
+        args.config
+            .as_deref()
+            .and_then(|path| teleecho_master::cli::MasterFile::load(path).ok())
+            .and_then(|file| file.certs)
+    });
+    let idle_operator = args.operator.clone();
     let somewhere = args.loopback || args.connect.is_some() || args.config.is_some();
     let resolved = if somewhere {
         Some(args.resolve()?)
@@ -112,7 +126,9 @@ fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
         None => (
             teleecho_master_core::MasterConfig::default(),
             teleecho_link::LinkSettings::default(),
-            std::env::var("USER").unwrap_or_else(|_| "operator".into()),
+            idle_operator
+                .or_else(|| std::env::var("USER").ok())
+                .unwrap_or_else(|| "operator".into()),
         ),
     };
     if let Some(resolved) = resolved {
@@ -155,6 +171,7 @@ fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
                     },
                     zenoh_connect,
                     fleet,
+                    connect_timeout: remote.connect_timeout,
                 };
                 options.remote = Some(request);
                 options.connect_on_start = true;

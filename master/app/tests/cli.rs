@@ -136,6 +136,20 @@ fn loopback_headless_runs_the_session_and_exits_zero() {
 }
 
 #[test]
+fn without_a_display_the_window_gives_way_to_the_headless_run_and_says_so() {
+    let output = master()
+        .args(["--loopback", "--no-cloud", "--seconds", "1"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("runs");
+    let stdout = succeeded(&output);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("no display"), "{stderr}");
+    assert!(stdout.contains("session healthy for 1 s"), "{stdout}");
+}
+
+#[test]
 fn two_processes_with_real_certificates() {
     let dir = tempfile::tempdir().expect("tempdir");
     make_certs(dir.path());

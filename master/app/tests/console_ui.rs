@@ -21,7 +21,7 @@ use nalgebra::{Isometry3, Translation3};
 use teleecho_haptic::{Buttons, DeviceSample, ScriptedDevice};
 use teleecho_master::gui::app::{AppOptions, ConsoleApp};
 use teleecho_master::gui::backend::{Backend, BackendOptions};
-use teleecho_master::gui::command::LoopbackRequest;
+use teleecho_master::gui::command::{Command, Issued, LoopbackRequest, Source};
 use teleecho_master::gui::input::DeviceKind;
 use teleecho_master::gui::snapshot::{Phase, Snapshot, TargetStatus};
 use teleecho_protocol::RobotMode;
@@ -107,6 +107,34 @@ fn click(h: &mut Harness<'static, ConsoleApp>, label: &str) {
     h.run();
 }
 
+/// Sends a command past the UI, as any sender could.
+fn send(h: &Harness<'static, ConsoleApp>, command: Command) {
+    h.state().backend().send(Issued {
+        source: Source::Operator,
+        command,
+    });
+}
+
+/// Lets the backend catch up with every command the UI has sent: a marker command goes
+/// through the same queue, and once its log line is there, every earlier command has
+/// been carried out.
+fn settle(h: &mut Harness<'static, ConsoleApp>) {
+    h.step();
+    let protocol = h.state().view().protocol;
+    let marker = format!("operator: select the {} protocol", protocol.as_str());
+    let before = h
+        .state()
+        .view()
+        .log
+        .iter()
+        .filter(|l| l.text == marker)
+        .count();
+    send(h, Command::SelectProtocol(protocol));
+    wait_until(h, "the backend to settle", Duration::from_secs(10), |v| {
+        v.log.iter().filter(|l| l.text == marker).count() > before
+    });
+}
+
 fn disconnect(h: &mut Harness<'static, ConsoleApp>) {
     click(h, "Session");
     click(h, "Disconnect");
@@ -175,7 +203,8 @@ fn a_bad_address_in_the_connect_form_is_refused_in_the_form() {
 
 #[test]
 fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
-    let mut loopback = LoopbackRequest::new(format!("tcp/127.0.0.1:{}", free_tcp_port()));
+    let zenoh_listen = format!("tcp/127.0.0.1:{}", free_tcp_port());
+    let mut loopback = LoopbackRequest::new(zenoh_listen.clone());
     loopback.breathing = false;
     loopback.cloud.seed = 3;
     let mut h = harness(app(Some(loopback)));
@@ -215,10 +244,13 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
     let plan_button = format!("Plan {TARGET}");
     assert!(h.get_by_label(&plan_button).accesskit_node().is_disabled());
     click(&mut h, &plan_button);
-    for _ in 0..5 {
-        h.step();
-    }
+    settle(&mut h);
     assert!(!logged(h.state().view(), "plan to"));
+    // And the backend refuses the command itself, whatever sends it.
+    send(&h, Command::PlanTarget(TARGET.into()));
+    wait_until(&mut h, "the refusal", Duration::from_secs(10), |v| {
+        logged(v, "cannot plan: approve the registration")
+    });
     assert!(h.state().view().plan.is_none());
 
     click(&mut h, "Approve registration");
@@ -237,13 +269,25 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
     assert_eq!(plan.target, TARGET);
     assert!(plan.path_m.len() >= 2 && plan.clearance_m.len() == plan.path_m.len());
     assert!(!plan.approved);
+    // An approval naming another hash than the plan on show is refused.
+    send(
+        &h,
+        Command::ApprovePlan {
+            plan_id: plan.plan_id,
+            hash: teleecho_protocol::PlanHash([0; 32]),
+        },
+    );
+    wait_until(
+        &mut h,
+        "the wrong approval refused",
+        Duration::from_secs(10),
+        |v| logged(v, "ignored: it is not the plan on show"),
+    );
 
     // The button alone approves nothing: it asks for confirmation.
     click(&mut h, "Approve plan…");
     h.get_by_label("Confirm approval");
-    for _ in 0..10 {
-        h.step();
-    }
+    settle(&mut h);
     let view = h.state().view();
     assert!(!view.plan.as_ref().expect("plan").approved);
     assert!(view.execution.is_none());
@@ -281,6 +325,25 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
     );
     h.get_by_label(ESTOP);
 
+    // A plan still being made when the operator aborts is never proposed.
+    send(&h, Command::PlanTarget(TARGET.into()));
+    send(&h, Command::Abort);
+    wait_until(&mut h, "the plan dropped", Duration::from_secs(30), |v| {
+        logged(v, "fast_subxiphoid: the plan being made is dropped")
+    });
+    settle(&mut h);
+    assert!(h.state().view().plan.is_none());
+    assert_eq!(
+        h.state()
+            .view()
+            .log
+            .iter()
+            .filter(|l| l.text.contains("proposed:"))
+            .count(),
+        1,
+        "only the first plan was proposed"
+    );
+
     // A surface point picked with a (scripted) haptic device: snap, then pick.
     let rest = |snap: bool, pick: bool| DeviceSample {
         device_from_handle: Isometry3::from_parts(
@@ -305,37 +368,31 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
         .use_device(Box::new(device), DeviceKind::Scripted);
     wait_until(
         &mut h,
-        "the picked point's plan",
+        "the picked point's plan, held",
         Duration::from_secs(120),
         |v| {
             logged(v, "device: plan to the picked point")
-                && (v.plan.as_ref().is_some_and(|p| p.target == "picked point")
-                    || logged(v, "picked point: plan refused"))
+                && v.plan
+                    .as_ref()
+                    .is_some_and(|p| p.target == "picked point" && p.held)
         },
     );
-    if h.state().view().plan.is_some() {
-        wait_until(
-            &mut h,
-            "the picked plan, held",
-            Duration::from_secs(30),
-            |v| v.plan.as_ref().is_some_and(|p| p.held),
-        );
-        click(&mut h, "Discard plan");
-        wait_until(&mut h, "the plan gone", Duration::from_secs(10), |v| {
-            v.plan.is_none()
-        });
-    }
 
-    // The emergency stop latches on the ambulance, and can be cleared.
+    // The emergency stop latches on the ambulance and voids the plan it held: the plan
+    // leaves the screen, so nobody can approve it.
     click(&mut h, ESTOP);
     wait_until(&mut h, "the latched e-stop", Duration::from_secs(10), |v| {
         v.robot.estop_latched
+            && v.plan.is_none()
+            && logged(v, "to picked point voided by the ambulance")
     });
     click(&mut h, "Clear e-stop");
     wait_until(&mut h, "the e-stop cleared", Duration::from_secs(10), |v| {
         !v.robot.estop_latched
     });
     disconnect(&mut h);
+    // The simulated ambulance is gone with the session: its zenoh port is free again.
+    TcpListener::bind(zenoh_listen.trim_start_matches("tcp/")).expect("the zenoh port is free");
 }
 
 /// A UDP port nothing listens on right now.
@@ -428,5 +485,37 @@ fn the_operator_connects_to_a_remote_ambulance_by_address_and_certificates_and_l
     let view = h.state().view();
     assert_eq!(view.connection.ambulance.as_deref(), Some("ambulance-1"));
     assert!(!view.connection.loopback);
+    disconnect(&mut h);
+}
+
+#[test]
+fn a_connection_cancelled_while_it_is_made_is_closed_when_it_answers() {
+    let mut h = harness(app(None));
+    h.run();
+    let start = |port: u16| {
+        let mut request = LoopbackRequest::new(format!("tcp/127.0.0.1:{port}"));
+        request.breathing = false;
+        Command::StartLoopback(request)
+    };
+    send(&h, start(free_tcp_port()));
+    send(&h, Command::Disconnect);
+    send(&h, start(free_tcp_port()));
+    wait_until(
+        &mut h,
+        "the second session",
+        Duration::from_secs(120),
+        |v| {
+            v.connection.phase == Phase::Connected
+                && logged(v, "a connection made after it was cancelled is closed")
+        },
+    );
+    let connected = h
+        .state()
+        .view()
+        .log
+        .iter()
+        .filter(|l| l.text.starts_with("connected to"))
+        .count();
+    assert_eq!(connected, 1, "only the latest attempt becomes the session");
     disconnect(&mut h);
 }

@@ -25,6 +25,8 @@ pub const ESTOP_KEY: Key = Key::F12;
 /// The first view's turn from the feet towards the robot's side, and its raise, radians.
 const INITIAL_TURN_RAD: f32 = 0.6;
 const INITIAL_RAISE_RAD: f32 = 0.35;
+/// How long the connect form's session waits for the ambulance to answer.
+const DEFAULT_CONNECT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
 /// How often the window redraws while nothing else asks for it (the stream is 30 Hz).
 const REPAINT: std::time::Duration = std::time::Duration::from_millis(33);
 
@@ -55,6 +57,7 @@ struct ConnectForm {
     identity: String,
     zenoh: String,
     fleet: String,
+    connect_timeout: std::time::Duration,
     error: Option<String>,
 }
 
@@ -71,6 +74,7 @@ impl ConnectForm {
                 |r| r.zenoh_connect.join(","),
             ),
             fleet: remote.map_or_else(|| "fleet".into(), |r| r.fleet.clone()),
+            connect_timeout: remote.map_or(DEFAULT_CONNECT_TIMEOUT, |r| r.connect_timeout),
             error: None,
         }
     }
@@ -93,6 +97,7 @@ impl ConnectForm {
                 .map(String::from)
                 .collect(),
             fleet: self.fleet.trim().to_string(),
+            connect_timeout: self.connect_timeout,
         })
     }
 }

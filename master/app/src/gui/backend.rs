@@ -13,7 +13,7 @@ use anyhow::Context;
 use nalgebra::{Isometry3, Point3, Vector3};
 use teleecho_link::{FleetFiles, LinkSettings, clock};
 use teleecho_master_core::fit::{Fit, FitOptions, Tracker};
-use teleecho_master_core::plan::{TargetGoal, isometry_from_pose};
+use teleecho_master_core::plan::{ObstacleSet, TargetGoal, isometry_from_pose};
 use teleecho_master_core::shape::TorsoModel;
 use teleecho_master_core::{MasterConfig, MasterEvent, StreamReport};
 use teleecho_protocol::{
@@ -23,7 +23,7 @@ use teleecho_slave::AgentHandle;
 use teleecho_slave_core::SlaveConfig;
 use teleecho_slave_core::robot::ControllerConfig;
 use teleecho_slave_core::robot::kinematics::Arm;
-use tokio::sync::mpsc;
+use tokio::sync::{mpsc, watch};
 
 use super::command::{Command, Issued, LoopbackRequest, RemoteRequest, Source};
 use super::snapshot::{
@@ -47,6 +47,10 @@ const COMMANDS: usize = 256;
 const JOBS: usize = 16;
 /// How often a changed snapshot is published (the window redraws at 30 Hz).
 const PUBLISH: Duration = Duration::from_millis(10);
+/// Plans are made only on a cloud frame younger than this.
+const MAX_FRAME_AGE: Duration = Duration::from_secs(1);
+/// A picked point farther than this from the fitted surface is refused, metres.
+const MAX_PICK_OFF_SURFACE_M: f64 = 0.01;
 /// How often the link figures are refreshed without other events, seconds.
 const LINK_REFRESH: Duration = Duration::from_millis(250);
 
@@ -156,18 +160,35 @@ impl Live {
 
 /// Work done off the engine's task.
 enum Job {
-    Connected(Result<Box<Live>, String>),
+    Connected {
+        /// Which connection attempt this answers (only the latest counts).
+        attempt: u64,
+        live: Result<Box<Live>, String>,
+    },
     Fitted {
         tracker: Tracker,
+        /// The fit generation the frame was fitted in (a re-fit or a new session starts
+        /// a new one; a fit from an older one is dropped).
+        generation: u64,
         fit: Result<Fit, String>,
         ms: f64,
     },
     Planned {
+        /// The plan generation it was asked in (an abort, an e-stop, a re-fit or a new
+        /// session starts a new one; a plan from an older one is never proposed).
+        generation: u64,
         plan_id: PlanId,
         target: String,
         result: Result<Planned, String>,
     },
     Ambulances(Result<Vec<String>, String>),
+}
+
+impl Proposal {
+    /// The approval went out: the plan may run whatever the console does next.
+    fn sent_to_run(&self) -> bool {
+        self.running || self.approval_seq.is_some()
+    }
 }
 
 /// The plan proposed to the ambulance, or approved and running.
@@ -200,8 +221,20 @@ struct Engine {
     fitted_m: Option<Vec<Point3<f64>>>,
     frame: Option<ReceivedCloud>,
     state: Option<RobotState>,
+    /// When the latest frame arrived.
+    frame_at: Option<Instant>,
     proposal: Option<Proposal>,
-    planning: bool,
+    /// The target being planned, while a plan job runs.
+    planning: Option<String>,
+    /// Bumped by a re-fit and a new session: fits of older generations are dropped.
+    fit_generation: u64,
+    /// Bumped by an abort, an e-stop, a re-fit and a new session: plans of older
+    /// generations are never proposed.
+    plan_generation: u64,
+    /// Bumped by every connection attempt and by a disconnect.
+    attempt: u64,
+    /// The last frame's fit failed (its fault is logged once per run of failures).
+    fit_failing: bool,
     statuses: HashMap<String, TargetStatus>,
     next_plan_id: u64,
     last_force_s: f64,
@@ -230,8 +263,13 @@ impl Engine {
             fitted_m: None,
             frame: None,
             state: None,
+            frame_at: None,
             proposal: None,
-            planning: false,
+            planning: None,
+            fit_generation: 0,
+            plan_generation: 0,
+            attempt: 0,
+            fit_failing: false,
             statuses: HashMap::new(),
             next_plan_id: 1,
             last_force_s: f64::NEG_INFINITY,
@@ -268,7 +306,13 @@ impl Engine {
                     Ok(event) => self.handle_event(event),
                     Err(error) => self.session_failed(format!("{error}")).await,
                 },
-                Some((frame, report)) = next_cloud(&mut self.clouds) => self.handle_frame(frame, report),
+                cloud = next_cloud(&mut self.clouds) => match cloud {
+                    Ok((frame, report)) => self.handle_frame(frame, report),
+                    Err(why) => {
+                        self.log_fault(format!("the point-cloud stream ended: {why}"));
+                        self.clouds = None;
+                    }
+                },
                 _ = link_refresh.tick() => self.refresh_link(),
             }
             // Telemetry arrives at hundreds of hertz: the UI sees it at the publish rate.
@@ -356,6 +400,8 @@ impl Engine {
                 });
             }
             Command::Disconnect => {
+                // A connection still being made is dropped (and closed) when it answers.
+                self.attempt += 1;
                 if let Some(live) = self.live.take() {
                     live.close().await;
                 }
@@ -376,12 +422,8 @@ impl Engine {
             },
             Command::Refit => {
                 self.view.fit_approved = false;
-                if let Some(tracker) = &mut self.tracker {
-                    tracker.reset();
-                }
-                self.fit = None;
-                self.fitted_m = None;
-                self.view.fit = None;
+                self.new_fit_generation();
+                self.invalidate_planning();
             }
             Command::SelectProtocol(protocol) => self.view.protocol = protocol,
             Command::PlanTarget(name) => self.plan_target(&name),
@@ -391,7 +433,7 @@ impl Engine {
             } => self.plan_picked(point_m, outward_normal),
             Command::ApprovePlan { plan_id, hash } => self.approve(source, plan_id, hash),
             Command::DiscardPlan => {
-                if self.proposal.as_ref().is_some_and(|p| !p.running) {
+                if self.proposal.as_ref().is_some_and(|p| !p.sent_to_run()) {
                     self.send_abort();
                 }
             }
@@ -402,12 +444,15 @@ impl Engine {
                 }),
             ),
             Command::Abort => self.send_abort(),
-            Command::EStop => self.send(
-                "e-stop",
-                CommandBody::EStop(EStop {
-                    reason: format!("{} e-stop on the console", source.as_str()),
-                }),
-            ),
+            Command::EStop => {
+                self.invalidate_planning();
+                self.send(
+                    "e-stop",
+                    CommandBody::EStop(EStop {
+                        reason: format!("{} e-stop on the console", source.as_str()),
+                    }),
+                );
+            }
             Command::ClearEStop => self.send("clear the e-stop", CommandBody::EStopClear),
         }
     }
@@ -422,17 +467,39 @@ impl Engine {
         self.view.fit_approved = false;
         self.view.plan = None;
         self.view.execution = None;
-        self.view.robot.mode = None;
-        self.view.robot.robot_base_from_probe_tip = None;
-        self.view.robot.force_n = None;
-        self.fit = None;
-        self.fitted_m = None;
+        self.view.robot = super::snapshot::RobotView {
+            cap_n: self.view.robot.cap_n,
+            ..Default::default()
+        };
         self.frame = None;
+        self.frame_at = None;
         self.state = None;
         self.proposal = None;
         self.statuses.clear();
+        self.new_fit_generation();
+        self.invalidate_planning();
+    }
+
+    /// Forgets the fit and starts the tracker afresh; a fit still running is dropped
+    /// when it comes back.
+    fn new_fit_generation(&mut self) {
+        self.fit_generation += 1;
         if let Some(tracker) = &mut self.tracker {
             tracker.reset();
+        }
+        self.fit = None;
+        self.fitted_m = None;
+        self.view.fit = None;
+        self.fit_failing = false;
+    }
+
+    /// A plan still being made will not be proposed: the operator stopped, or what it was
+    /// made from is gone.
+    fn invalidate_planning(&mut self) {
+        self.plan_generation += 1;
+        if let Some(target) = self.planning.take() {
+            self.statuses.remove(&target);
+            self.log(format!("{target}: the plan being made is dropped"));
         }
     }
 
@@ -447,6 +514,8 @@ impl Engine {
         };
         self.view.connection.loopback = matches!(start, Start::Loopback(_));
         self.view.connection.phase = Phase::Connecting(what);
+        self.attempt += 1;
+        let attempt = self.attempt;
         let jobs = self.jobs_tx.clone();
         let (session, link) = (self.options.session.clone(), self.options.link);
         tokio::spawn(async move {
@@ -455,13 +524,20 @@ impl Engine {
                 Start::Remote(request) => connect_remote(request, session, link).await,
             };
             let live = live.map(Box::new).map_err(|e| format!("{e:#}"));
-            let _ = jobs.send(Job::Connected(live)).await;
+            let _ = jobs.send(Job::Connected { attempt, live }).await;
         });
     }
 
     fn handle_job(&mut self, job: Job) {
         match job {
-            Job::Connected(Ok(live)) => {
+            Job::Connected { attempt, live } if attempt != self.attempt || self.live.is_some() => {
+                // The operator disconnected (or started another attempt) meanwhile.
+                if let Ok(live) = live {
+                    self.log("a connection made after it was cancelled is closed".into());
+                    tokio::spawn(live.close());
+                }
+            }
+            Job::Connected { live: Ok(live), .. } => {
                 if let Some(ack) = live.console.hello_ack() {
                     self.view.connection.ambulance = Some(ack.ambulance_id.clone());
                     self.view.connection.software = Some(ack.software_version.clone());
@@ -477,29 +553,48 @@ impl Engine {
                 self.clouds = live.clouds.take();
                 self.live = Some(live);
             }
-            Job::Connected(Err(why)) => {
+            Job::Connected { live: Err(why), .. } => {
                 self.log_fault(format!("could not connect: {why}"));
                 self.view.connection.phase = Phase::Failed(why);
             }
-            Job::Fitted { tracker, fit, ms } => {
+            Job::Fitted {
+                mut tracker,
+                generation,
+                fit,
+                ms,
+            } => {
+                if generation != self.fit_generation {
+                    // Fitted before a re-fit or on the previous session's patient.
+                    tracker.reset();
+                    self.tracker = Some(tracker);
+                    return;
+                }
                 self.tracker = Some(tracker);
                 match fit {
-                    Ok(fit) => self.fitted(fit, ms),
+                    Ok(fit) => {
+                        self.fit_failing = false;
+                        self.fitted(fit, ms);
+                    }
                     Err(why) => {
-                        if self.view.fit.is_some() {
-                            self.log_fault(format!("the fit failed on this frame: {why}"));
+                        if !self.fit_failing && self.view.fit.is_some() {
+                            self.log_fault(format!("the fit fails: {why}"));
                         }
+                        self.fit_failing = true;
                     }
                 }
             }
             Job::Planned {
+                generation,
                 plan_id,
                 target,
                 result,
             } => {
-                self.planning = false;
-                self.planned(plan_id, target, result);
+                if generation == self.plan_generation {
+                    self.planning = None;
+                    self.planned(plan_id, target, result);
+                }
             }
+
             Job::Ambulances(Ok(names)) => {
                 self.log(format!(
                     "{} ambulance(s) online: {}",
@@ -521,9 +616,16 @@ impl Engine {
         let was_trusted = self.view.fit.as_ref().is_some_and(|f| f.trustworthy);
         if was_trusted && !fit.quality.trustworthy {
             self.log_fault(format!(
-                "the fit is no longer trustworthy ({:?}): planning waits",
-                fit.quality.reason
+                "the fit is no longer trustworthy ({:?}): planning waits{}",
+                fit.quality.reason,
+                if self.view.fit_approved {
+                    "; the registration must be approved again"
+                } else {
+                    ""
+                }
             ));
+            // What the operator approved no longer holds.
+            self.view.fit_approved = false;
         }
         let updates = self.view.fit.as_ref().map_or(0, |f| f.updates) + 1;
         let version = self.view.fit.as_ref().map_or(0, |f| f.version) + 1;
@@ -562,8 +664,10 @@ impl Engine {
             version,
             sequence: frame.meta.sequence,
         });
+        self.frame_at = Some(clock::now());
         if let Some(mut tracker) = self.tracker.take() {
             let points_m = frame.cloud.points_m.clone();
+            let generation = self.fit_generation;
             let jobs = self.jobs_tx.clone();
             tokio::task::spawn_blocking(move || {
                 let t = clock::now();
@@ -572,7 +676,12 @@ impl Engine {
                     .cloned()
                     .map_err(|e| e.to_string());
                 let ms = (clock::now() - t).as_secs_f64() * 1e3;
-                let _ = jobs.blocking_send(Job::Fitted { tracker, fit, ms });
+                let _ = jobs.blocking_send(Job::Fitted {
+                    tracker,
+                    generation,
+                    fit,
+                    ms,
+                });
             });
         }
         self.frame = Some(frame);
@@ -615,6 +724,7 @@ impl Engine {
             MasterEvent::Status(status) => {
                 self.view.robot.mode = Some(status.mode);
                 self.view.robot.estop_latched = status.estop_latched;
+                self.voided_by_ambulance(status.awaiting_approval);
                 self.status_changed(status.mode);
             }
             MasterEvent::AwaitingApproval { plan_id, hash } => {
@@ -682,7 +792,7 @@ impl Engine {
                     "ambulance fault {:?}: {}",
                     fault.code, fault.detail
                 ));
-                if let Some(proposal) = self.proposal.as_ref().filter(|p| p.running) {
+                if let Some(proposal) = self.proposal.as_ref().filter(|p| p.sent_to_run()) {
                     self.statuses.insert(
                         proposal.target.clone(),
                         TargetStatus::Failed(format!("{:?}", fault.code)),
@@ -739,6 +849,29 @@ impl Engine {
         }
     }
 
+    /// A plan the ambulance held for approval and no longer holds (an e-stop, its own
+    /// abort, a lost link) is void: it leaves the screen, so nobody approves a plan the
+    /// ambulance has dropped.
+    fn voided_by_ambulance(&mut self, awaiting_approval: Option<PlanId>) {
+        let held = self.view.plan.as_ref().is_some_and(|p| p.held);
+        let Some(proposal) = self.proposal.as_ref() else {
+            return;
+        };
+        let plan_id = proposal.planned.landing.plan.plan_id;
+        if held && !proposal.sent_to_run() && awaiting_approval != Some(plan_id) {
+            let target = proposal.target.clone();
+            self.log_fault(format!(
+                "{plan_id} to {target} voided by the ambulance: it no longer awaits approval"
+            ));
+            self.statuses.insert(
+                target,
+                TargetStatus::Failed("voided by the ambulance".into()),
+            );
+            self.proposal = None;
+            self.view.plan = None;
+        }
+    }
+
     fn status_changed(&mut self, mode: RobotMode) {
         let Some(proposal) = self.proposal.as_mut().filter(|p| p.running) else {
             return;
@@ -759,13 +892,15 @@ impl Engine {
                 self.statuses.get(&proposal.target),
                 Some(TargetStatus::Failed(_))
             );
-            let status = match (failed, proposal.contact, mode) {
+            // A fault the ambulance reported stands; otherwise the probe touched the skin
+            // or it did not, and the operator's abort says why not.
+            let status = match (failed, proposal.contact, proposal.aborted) {
                 (true, _, _) => None,
-                (false, _, _) if proposal.aborted => {
+                (false, true, _) => Some(TargetStatus::Reached),
+                (false, false, true) => {
                     Some(TargetStatus::Failed("aborted by the operator".into()))
                 }
-                (false, true, RobotMode::Holding | RobotMode::Idle) => Some(TargetStatus::Reached),
-                (false, _, _) => Some(TargetStatus::Failed(format!(
+                (false, false, false) => Some(TargetStatus::Failed(format!(
                     "stopped in {mode:?} before contact"
                 ))),
             };
@@ -784,12 +919,17 @@ impl Engine {
             Some("not connected")
         } else if !self.view.fit_approved {
             Some("approve the registration (the fit) first")
-        } else if self.planning || self.proposal.is_some() {
+        } else if self.planning.is_some() || self.proposal.is_some() {
             Some("a plan is already being made, proposed or running")
         } else if !self.fit.as_ref().is_some_and(|f| f.quality.trustworthy) {
             Some("the fit is not trustworthy right now")
         } else if self.state.is_none() || self.frame.is_none() {
             Some("no robot state or cloud yet")
+        } else if self
+            .frame_at
+            .is_none_or(|at| clock::now() - at > MAX_FRAME_AGE)
+        {
+            Some("the point cloud is stale: no frame in the last second")
         } else {
             None
         };
@@ -847,6 +987,16 @@ impl Engine {
         let Some(inputs) = self.ready_to_plan() else {
             return;
         };
+        // The point must lie on this fit's surface (not a stale pick from an earlier fit).
+        let surface = ObstacleSet::from_mesh(&inputs.fitted_m, &self.options.model.model.triangles);
+        let off_m = surface.distance_m(&point, 0.1);
+        if off_m > MAX_PICK_OFF_SURFACE_M {
+            self.log_fault(format!(
+                "the picked point is {:.0} mm off the fitted surface: pick it again",
+                off_m * 1e3
+            ));
+            return;
+        }
         match TargetGoal::picked(&inputs.fit, point, normal.normalize()) {
             Ok(goal) => self.spawn_plan(goal, inputs),
             Err(refusal) => self.log_fault(format!("picked point: {refusal}")),
@@ -865,7 +1015,8 @@ impl Engine {
         self.next_plan_id += 1;
         let target = goal.name.clone();
         self.statuses.insert(target.clone(), TargetStatus::Planning);
-        self.planning = true;
+        self.planning = Some(target.clone());
+        let generation = self.plan_generation;
         let request = PlanRequest {
             label: format!("{} {}", self.view.protocol.as_str(), goal.name),
             goal,
@@ -880,6 +1031,7 @@ impl Engine {
         tokio::task::spawn_blocking(move || {
             let result = request.run().map_err(|refusal| refusal.to_string());
             let _ = jobs.blocking_send(Job::Planned {
+                generation,
                 plan_id,
                 target,
                 result,
@@ -935,7 +1087,7 @@ impl Engine {
                 })
                 .collect(),
             clearance_m: planned.waypoint_clearance_m.clone(),
-            goal: isometry_from_pose(&planned.landing.plan.robot_base_from_goal),
+            robot_base_from_goal: isometry_from_pose(&planned.landing.plan.robot_base_from_goal),
             contact_force_n: planned.landing.plan.contact_force_n,
             held: false,
             approved: false,
@@ -963,6 +1115,12 @@ impl Engine {
             return;
         }
         let operator = match source {
+            Source::Autopilot if !self.view.connection.loopback => {
+                self.log_fault(format!(
+                    "approval of {plan_id} refused: the autopilot approves only on the simulated ambulance"
+                ));
+                return;
+            }
             Source::Autopilot => format!("{} (autopilot)", self.options.operator),
             Source::Operator | Source::Device => self.options.operator.clone(),
         };
@@ -992,10 +1150,13 @@ impl Engine {
             .as_ref()
             .map(|p| p.planned.landing.plan.plan_id);
         self.send("abort", CommandBody::Abort(Abort { plan_id }));
-        if let Some(proposal) = self.proposal.as_mut().filter(|p| p.running) {
+        self.invalidate_planning();
+        // An approved plan may already move (its acknowledgement can be on the way): it
+        // is followed to rest, as aborted.
+        if let Some(proposal) = self.proposal.as_mut().filter(|p| p.sent_to_run()) {
             proposal.aborted = true;
         }
-        if let Some(proposal) = self.proposal.as_ref().filter(|p| !p.running) {
+        if let Some(proposal) = self.proposal.as_ref().filter(|p| !p.sent_to_run()) {
             // A plan held for approval is void: nothing of it will run.
             self.statuses.remove(&proposal.target);
             self.proposal = None;
@@ -1033,8 +1194,9 @@ struct PlanInputs {
     arm: Arm,
 }
 
-/// Decoded cloud frames with the stream's figures so far.
-type Clouds = mpsc::Receiver<(ReceivedCloud, StreamReport)>;
+/// The newest decoded cloud frame with the stream's figures so far, or why the stream
+/// ended.
+type Clouds = watch::Receiver<Option<Result<(ReceivedCloud, StreamReport), String>>>;
 
 /// How to start a session.
 enum Start {
@@ -1050,12 +1212,19 @@ async fn next_event(live: &mut Option<Live>) -> Result<MasterEvent, crate::conso
     }
 }
 
-/// The next decoded cloud frame; never resolves without a session.
-async fn next_cloud(clouds: &mut Option<Clouds>) -> Option<(ReceivedCloud, StreamReport)> {
-    match clouds {
-        Some(clouds) => clouds.recv().await,
-        None => std::future::pending().await,
+/// The next decoded cloud frame, or why the stream ended; never resolves without a
+/// stream.
+async fn next_cloud(clouds: &mut Option<Clouds>) -> Result<(ReceivedCloud, StreamReport), String> {
+    let Some(receiver) = clouds else {
+        return std::future::pending().await;
+    };
+    if receiver.changed().await.is_err() {
+        return Err("the cloud task stopped".into());
     }
+    receiver
+        .borrow_and_update()
+        .clone()
+        .unwrap_or_else(|| Err("no frame".into()))
 }
 
 /// Starts the in-process simulated ambulance and connects to it.
@@ -1080,24 +1249,34 @@ async fn start_loopback(
         request.cloud,
     )
     .await?;
-    // The arm's kinematics, from the same simulated ambulance (built before the session
-    // opens: it takes a while in a debug build).
-    let built =
-        tokio::task::spawn_blocking(move || teleecho_slave::sim::World::build(&world)).await??;
-    let arm = arm_for_plans(built.robot.arm());
-    let endpoints = StreamEndpoints {
-        connect: vec![request.zenoh_listen],
-        listen: Vec::new(),
+    let connected = async {
+        // The arm's kinematics, from the same simulated ambulance (built before the
+        // session opens: it takes a while in a debug build).
+        let built = tokio::task::spawn_blocking(move || teleecho_slave::sim::World::build(&world))
+            .await??;
+        let endpoints = StreamEndpoints {
+            connect: vec![request.zenoh_listen],
+            listen: Vec::new(),
+        };
+        open(
+            lb.console,
+            &endpoints,
+            crate::loopback::LOOPBACK_FLEET,
+            arm_for_plans(built.robot.arm()),
+        )
+        .await
     };
-    let live = open(
-        lb.console,
-        &endpoints,
-        crate::loopback::LOOPBACK_FLEET,
-        arm,
-        Some(lb.agent),
-    )
-    .await?;
-    Ok(live)
+    match connected.await {
+        Ok(live) => Ok(Live {
+            agent: Some(lb.agent),
+            ..live
+        }),
+        Err(e) => {
+            // Nothing may keep the simulated ambulance (and its ports) alive.
+            lb.agent.shutdown().await;
+            Err(e)
+        }
+    }
 }
 
 /// Connects to a remote ambulance with the certificate directory's identity.
@@ -1122,7 +1301,7 @@ async fn connect_remote(
         identity: Some(fleet_files.identity(&request.identity)?),
         session: MasterConfig { role, ..session },
         link,
-        connect_timeout: CONNECT_TIMEOUT,
+        connect_timeout: request.connect_timeout,
     };
     let endpoints = StreamEndpoints {
         connect: request.zenoh_connect,
@@ -1131,42 +1310,43 @@ async fn connect_remote(
     // A remote ambulance's arm: the iiwa 7 with the default probe tool, as the simulated
     // ambulance has it; the ambulance checks every plan against its own kinematics.
     let arm = arm_for_plans(&Arm::default());
-    open(options, &endpoints, &request.fleet, arm, None).await
+    open(options, &endpoints, &request.fleet, arm).await
 }
 
-/// Subscribes to the ambulance's cloud, then opens the control session.
+/// Subscribes to the ambulance's cloud, then opens the control session (the loopback's
+/// agent is added by the caller).
 async fn open(
     options: ConsoleOptions,
     endpoints: &StreamEndpoints,
     fleet: &str,
     arm: Arm,
-    agent: Option<AgentHandle>,
 ) -> anyhow::Result<Live> {
     let ambulance = options.ambulance.clone();
     let zenoh = crate::stream::open_session(endpoints, CONNECT_TIMEOUT).await?;
-    let mut subscriber = CloudSubscriber::declare(&zenoh, fleet, &ambulance).await?;
-    let console = match Console::connect(options).await {
-        Ok(console) => console,
+    let opened = async {
+        let subscriber = CloudSubscriber::declare(&zenoh, fleet, &ambulance).await?;
+        let console = Console::connect(options).await?;
+        anyhow::Ok((subscriber, console))
+    };
+    let (mut subscriber, console) = match opened.await {
+        Ok(opened) => opened,
         Err(e) => {
             let _ = zenoh.close().await;
-            if let Some(agent) = agent {
-                agent.shutdown().await;
-            }
-            return Err(e.into());
+            return Err(e);
         }
     };
-    let (clouds_tx, clouds) = mpsc::channel(2);
+    let (clouds_tx, clouds) = watch::channel(None);
     let cloud_task = tokio::spawn(async move {
         loop {
             match subscriber.next(Duration::from_secs(1)).await {
+                // The engine takes the newest frame; one it has not taken is superseded.
                 Ok(Some(frame)) => {
                     let report = subscriber.report();
-                    // The engine takes the newest frame; one it has not taken is superseded.
-                    let _ = clouds_tx.try_send((frame, report));
+                    clouds_tx.send_replace(Some(Ok((frame, report))));
                 }
                 Ok(None) => {}
                 Err(e) => {
-                    tracing::warn!("the cloud stream ended: {e:#}");
+                    clouds_tx.send_replace(Some(Err(format!("{e:#}"))));
                     return;
                 }
             }
@@ -1174,7 +1354,7 @@ async fn open(
     });
     Ok(Live {
         console,
-        agent,
+        agent: None,
         zenoh,
         clouds: Some(clouds),
         cloud_task,

@@ -37,6 +37,8 @@ pub struct RemoteRequest {
     pub zenoh_connect: Vec<String>,
     /// The fleet the ambulance belongs to on zenoh.
     pub fleet: String,
+    /// How long to wait for the ambulance to answer.
+    pub connect_timeout: std::time::Duration,
 }
 
 /// What the operator (or a device, or the autopilot) asks for.

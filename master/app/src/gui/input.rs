@@ -59,7 +59,9 @@ pub struct Input {
     surface: Option<(u64, TriangleSurface)>,
     snapped: Option<SurfacePoint>,
     last_buttons: Buttons,
-    approve_held_since_s: Option<f64>,
+    /// A hold of the approve button that began, pressed, while this plan was on show
+    /// awaiting approval: the plan, its hash and when the press came.
+    approve_hold: Option<(teleecho_protocol::PlanId, teleecho_protocol::PlanHash, f64)>,
     approved_hold_for: Option<teleecho_protocol::PlanId>,
     aligned_to_fit: bool,
 }
@@ -82,7 +84,7 @@ impl Input {
             surface: None,
             snapped: None,
             last_buttons: Buttons::default(),
-            approve_held_since_s: None,
+            approve_hold: None,
             approved_hold_for: None,
             aligned_to_fit: false,
         }
@@ -135,7 +137,9 @@ impl Input {
     /// the patient's (x to the left, y to the head, z up).
     pub fn follow_fit(&mut self, fit: Option<&FitView>, triangles: &[[u32; 3]]) {
         let Some(fit) = fit else {
+            // No fit (a re-fit, a new session): nothing picked on the old one stays.
             self.surface = None;
+            self.snapped = None;
             return;
         };
         if self
@@ -194,7 +198,15 @@ impl Input {
             }
         };
         let Some(sample) = sample.filter(DeviceSample::is_finite) else {
+            // No reading: no hold goes on.
+            self.approve_hold = None;
             return;
+        };
+        // Keys and clicks are the operator's own hands; a device is logged as one.
+        let source = if self.device.is_none() {
+            Source::Operator
+        } else {
+            Source::Device
         };
         let before = self.mapping.cursor();
         let cursor = self.mapping.update(&sample);
@@ -224,43 +236,51 @@ impl Input {
                 self.snap();
             }
             if let Some(command) = self.pick_command() {
-                queue.push(Source::Device, command);
+                queue.push(source, command);
             }
         }
-        self.hold_to_approve(now_s, buttons.approve_hold, plan, queue);
+        let pressed_now = pressed(buttons.approve_hold, self.last_buttons.approve_hold);
+        self.hold_to_approve(now_s, buttons.approve_hold, pressed_now, plan, queue);
         self.last_buttons = buttons;
     }
 
+    /// Hold-to-approve: the approve button pressed while the plan is on show awaiting
+    /// approval, and held for [`APPROVE_HOLD_S`], approves that plan, once. A button
+    /// already held when the plan appeared, or a hold through a change of plan, approves
+    /// nothing.
     fn hold_to_approve(
         &mut self,
         now_s: f64,
         held: bool,
+        pressed_now: bool,
         plan: Option<&PlanView>,
         queue: &mut CommandQueue,
     ) {
         let approvable = plan.filter(|p| p.held && !p.approved);
-        match (held, approvable) {
-            (true, Some(plan)) => {
-                let since = *self.approve_held_since_s.get_or_insert(now_s);
-                if now_s - since >= APPROVE_HOLD_S && self.approved_hold_for != Some(plan.plan_id) {
-                    self.approved_hold_for = Some(plan.plan_id);
-                    queue.push(
-                        Source::Device,
-                        Command::ApprovePlan {
-                            plan_id: plan.plan_id,
-                            hash: plan.hash,
-                        },
-                    );
-                }
-            }
-            _ => self.approve_held_since_s = None,
+        let (Some(plan), true) = (approvable, held) else {
+            self.approve_hold = None;
+            return;
+        };
+        if pressed_now {
+            self.approve_hold = Some((plan.plan_id, plan.hash, now_s));
+        }
+        let Some((plan_id, hash, since_s)) = self.approve_hold else {
+            return;
+        };
+        if plan_id != plan.plan_id || hash != plan.hash {
+            self.approve_hold = None;
+            return;
+        }
+        if now_s - since_s >= APPROVE_HOLD_S && self.approved_hold_for != Some(plan_id) {
+            self.approved_hold_for = Some(plan_id);
+            queue.push(Source::Device, Command::ApprovePlan { plan_id, hash });
         }
     }
 
     /// How far through the hold-to-approve the device is, 0 to 1.
     pub fn approve_hold_share(&self, now_s: f64) -> Option<f64> {
-        self.approve_held_since_s
-            .map(|since| ((now_s - since) / APPROVE_HOLD_S).clamp(0.0, 1.0))
+        self.approve_hold
+            .map(|(_, _, since)| ((now_s - since) / APPROVE_HOLD_S).clamp(0.0, 1.0))
     }
 
     /// Moves the cursor onto the nearest point of the fitted surface, its axis along the
@@ -376,6 +396,15 @@ mod tests {
                 hash: plan.hash
             }]
         );
+    }
+
+    #[test]
+    fn a_button_held_since_before_the_plan_appeared_approves_nothing() {
+        let mut input = Input::new();
+        input.use_device(device_holding_from(0.0), DeviceKind::Scripted);
+        assert!(run(&mut input, None, &[0.1, 0.5, 1.0]).is_empty());
+        let plan = held_plan(6);
+        assert!(run(&mut input, Some(&plan), &[1.1, 2.0, 3.0, 5.0]).is_empty());
     }
 
     #[test]

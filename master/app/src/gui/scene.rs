@@ -108,7 +108,7 @@ pub fn build(
                 .map(|&c| clearance_colour(c))
                 .collect(),
         });
-        let goal = plan.goal.translation.vector.cast::<f32>();
+        let goal = plan.robot_base_from_goal.translation.vector.cast::<f32>();
         scene.spheres.push(Sphere {
             centre_m: [goal.x, goal.y, goal.z],
             radius_m: 0.006,

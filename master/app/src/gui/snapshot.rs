@@ -155,7 +155,7 @@ pub struct PlanView {
     /// The tip's clearance from the patient at each path point, metres.
     pub clearance_m: Vec<f64>,
     /// The landing pose (robot base from probe tip).
-    pub goal: Isometry3<f64>,
+    pub robot_base_from_goal: Isometry3<f64>,
     /// Contact force setpoint, newtons.
     pub contact_force_n: f64,
     /// The ambulance holds it (checked against its envelope) and it may be approved.
@@ -306,7 +306,7 @@ pub(crate) mod tests {
             },
             path_m: vec![[0.0; 3], [0.1, 0.0, 0.0]],
             clearance_m: vec![0.05, 0.04],
-            goal: Isometry3::identity(),
+            robot_base_from_goal: Isometry3::identity(),
             contact_force_n: 5.0,
             held: true,
             approved: false,

@@ -79,7 +79,8 @@ pub fn show(
             ui.add(egui::ProgressBar::new(share as f32).text("Hold to approve"));
         }
     }
-    if ui.button("Discard plan").clicked() {
+    // Once approved, the plan may already move: Abort stops it, not a discard.
+    if !plan.approved && ui.button("Discard plan").clicked() {
         *confirm = None;
         queue.push(Source::Operator, Command::DiscardPlan);
     }
