@@ -317,9 +317,24 @@ pub struct ExamRequest {
     pub export_model: Option<PathBuf>,
 }
 
+/// The session settings every run takes from the flags, the config file and the
+/// defaults, wherever it connects (the window's menu connects later, with these).
+pub struct Settings {
+    /// The config file (empty without `--config`).
+    pub file: MasterFile,
+    /// Session settings (role, heartbeat, approval validity).
+    pub session: MasterConfig,
+    /// Transport settings.
+    pub link: LinkSettings,
+    /// Operator name for approvals.
+    pub operator: String,
+    /// The identity in the certificate directory (`console` or `observer`).
+    pub identity: String,
+}
+
 impl RunArgs {
-    /// Merges flags over the config file over defaults; loads certificates for `--connect`.
-    pub fn resolve(self) -> anyhow::Result<Resolved> {
+    /// Merges the session flags over the config file over defaults.
+    pub fn settings(&self) -> anyhow::Result<Settings> {
         let file = match &self.config {
             Some(path) => MasterFile::load(path)?,
             None => MasterFile::default(),
@@ -338,7 +353,8 @@ impl RunArgs {
         heartbeat.check()?;
         let identity = self
             .identity
-            .or(file.identity)
+            .clone()
+            .or(file.identity.clone())
             .unwrap_or_else(|| "console".into());
         let role = Role::from_name(&identity)
             .filter(|r| *r != Role::Ambulance)
@@ -354,12 +370,30 @@ impl RunArgs {
             approval_validity,
             ..defaults
         };
-        let link = LinkSettings::default();
         let operator = self
             .operator
-            .or(file.operator)
+            .clone()
+            .or(file.operator.clone())
             .or_else(|| std::env::var("USER").ok())
             .unwrap_or_else(|| "operator".into());
+        Ok(Settings {
+            file,
+            session,
+            link: LinkSettings::default(),
+            operator,
+            identity,
+        })
+    }
+
+    /// Merges flags over the config file over defaults; loads certificates for `--connect`.
+    pub fn resolve(self) -> anyhow::Result<Resolved> {
+        let Settings {
+            file,
+            session,
+            link,
+            operator,
+            identity,
+        } = self.settings()?;
         let connect = self.connect.or(file.connect);
         let target = if self.loopback {
             let mut world = teleecho_slave::sim::WorldOptions::default();

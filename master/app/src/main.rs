@@ -102,15 +102,10 @@ fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     let autopilot = args.autopilot;
     let remote_zenoh = args.zenoh_connect.clone();
     let fleet = args.fleet.clone().unwrap_or_else(|| "fleet".into());
-    // The certificate directory as the session resolves it: the flag, else the config
-    // file's.
-    let certs = args.certs.clone().or_else(|| {
-        args.config
-            .as_deref()
-            .and_then(|path| teleecho_master::cli::MasterFile::load(path).ok())
-            .and_then(|file| file.certs)
-    });
-    let idle_operator = args.operator.clone();
+    // The session settings as every run resolves them (also for the idle window, whose
+    // menu connects later), and the certificate directory: the flag, else the file's.
+    let settings = args.settings()?;
+    let certs = args.certs.clone().or(settings.file.certs.clone());
     let somewhere = args.loopback || args.connect.is_some() || args.config.is_some();
     let resolved = if somewhere {
         Some(args.resolve()?)
@@ -121,16 +116,7 @@ fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
         autopilot,
         ..Default::default()
     };
-    let (session, link, operator) = match &resolved {
-        Some(r) => (r.session.clone(), r.link, r.operator.clone()),
-        None => (
-            teleecho_master_core::MasterConfig::default(),
-            teleecho_link::LinkSettings::default(),
-            idle_operator
-                .or_else(|| std::env::var("USER").ok())
-                .unwrap_or_else(|| "operator".into()),
-        ),
-    };
+    let (session, link, operator) = (settings.session, settings.link, settings.operator);
     if let Some(resolved) = resolved {
         if let Some(exam) = &resolved.exam {
             options.protocol = exam.protocol;

@@ -310,12 +310,16 @@ fn rect_aspect(rect: egui::Rect) -> f32 {
 }
 
 /// Moves `camera` from the pointer input on `response` (the viewport's response; it must
-/// sense drags): primary drag orbits, secondary or middle drag pans, scroll and pinch
+/// sense drags): primary drag orbits (not with Ctrl/Cmd held: that drag is the caller's),
+/// secondary or middle drag pans, scroll and pinch
 /// (or ctrl+scroll) zoom while the pointer is over the viewport. Double clicks and plain
 /// clicks are left to the caller. Shared by the GL viewport and [`crate::show_without_gl`].
 pub fn handle_camera_input(ui: &egui::Ui, response: &egui::Response, camera: &mut OrbitCamera) {
     let rect = response.rect;
-    if response.dragged_by(egui::PointerButton::Primary) {
+    // A primary drag with Ctrl (Cmd) held belongs to the caller: the console moves its
+    // haptic cursor with it.
+    let cursor_drag = ui.input(|i| i.modifiers.command);
+    if response.dragged_by(egui::PointerButton::Primary) && !cursor_drag {
         let d = response.drag_delta();
         camera.orbit(-d.x * ORBIT_RAD_PER_POINT, d.y * ORBIT_RAD_PER_POINT);
     }

@@ -530,7 +530,8 @@ fn keyboard_input(ui: &egui::Ui) -> KeyboardMouseInput {
         let axis = |plus: Key, minus: Key| {
             f64::from(u8::from(i.key_down(plus))) - f64::from(u8::from(i.key_down(minus)))
         };
-        let dragging = i.modifiers.ctrl && i.pointer.primary_down();
+        // The viewport leaves Ctrl-drags to the cursor (it orbits on plain drags).
+        let dragging = i.modifiers.command && i.pointer.primary_down();
         let delta = i.pointer.delta();
         KeyboardMouseInput {
             translate: Vector3::new(
