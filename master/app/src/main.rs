@@ -99,6 +99,13 @@ fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
         screenshot: args.screenshot.clone(),
         frame_times: args.frame_times.map(|n| n as usize),
     };
+    // clap's `requires` does not fire beside --connect (which conflicts with
+    // --loopback), so say it here too; the backend refuses the autopilot's approvals on
+    // any ambulance but the simulated one as well.
+    anyhow::ensure!(
+        !args.autopilot || args.loopback,
+        "--autopilot drives only a loopback exam: add --loopback"
+    );
     let autopilot = args.autopilot;
     let remote_zenoh = args.zenoh_connect.clone();
     let fleet = args.fleet.clone().unwrap_or_else(|| "fleet".into());

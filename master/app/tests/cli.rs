@@ -150,6 +150,21 @@ fn without_a_display_the_window_gives_way_to_the_headless_run_and_says_so() {
 }
 
 #[test]
+fn the_autopilot_is_refused_for_a_remote_ambulance() {
+    let output = master()
+        .args(["--connect", "127.0.0.1:9", "--autopilot"])
+        .env("DISPLAY", ":nowhere")
+        .output()
+        .expect("runs");
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("--autopilot drives only a loopback exam"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn two_processes_with_real_certificates() {
     let dir = tempfile::tempdir().expect("tempdir");
     make_certs(dir.path());
