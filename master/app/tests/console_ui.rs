@@ -135,6 +135,14 @@ fn settle(h: &mut Harness<'static, ConsoleApp>) {
     });
 }
 
+/// Clicks a listing button and waits until `ambulance` is listed online (liveliness).
+fn list_and_find(h: &mut Harness<'static, ConsoleApp>, button: &str, ambulance: &str) {
+    click(h, button);
+    wait_until(h, "the ambulance online", Duration::from_secs(30), |v| {
+        v.connection.ambulances_seen.iter().any(|a| a == ambulance)
+    });
+}
+
 fn disconnect(h: &mut Harness<'static, ConsoleApp>) {
     click(h, "Session");
     click(h, "Disconnect");
@@ -227,18 +235,7 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
             && v.robot.mode.is_some()
     });
     assert!(h.state().view().connection.stream.is_some());
-    click(&mut h, "List ambulances");
-    wait_until(
-        &mut h,
-        "the ambulance online",
-        Duration::from_secs(30),
-        |v| {
-            v.connection
-                .ambulances_seen
-                .iter()
-                .any(|a| a == "loopback-ambulance")
-        },
-    );
+    list_and_find(&mut h, "List ambulances", "loopback-ambulance");
 
     // Nothing is planned on a fit the operator has not approved: the buttons are off.
     let plan_button = format!("Plan {TARGET}");
@@ -463,18 +460,7 @@ fn the_operator_connects_to_a_remote_ambulance_by_address_and_certificates_and_l
         h.get_by_label(field).type_text(value);
         h.run();
     }
-    click(&mut h, "Find ambulances");
-    wait_until(
-        &mut h,
-        "the ambulance online",
-        Duration::from_secs(30),
-        |v| {
-            v.connection
-                .ambulances_seen
-                .iter()
-                .any(|a| a == "ambulance-1")
-        },
-    );
+    list_and_find(&mut h, "Find ambulances", "ambulance-1");
     click(&mut h, "Connect");
     wait_until(
         &mut h,

@@ -658,15 +658,16 @@ impl Engine {
     fn handle_frame(&mut self, frame: ReceivedCloud, report: StreamReport) {
         self.view.connection.stream = Some(report);
         let version = self.view.cloud.as_ref().map_or(0, |c| c.version) + 1;
+        // One copy of the frame's points serves the view and the fit.
+        let points_m = Arc::new(frame.cloud.points_m.clone());
         self.view.cloud = Some(CloudView {
-            points_m: Arc::new(frame.cloud.points_m.clone()),
+            points_m: Arc::clone(&points_m),
             colours: frame.cloud.colours.clone().map(Arc::new),
             version,
             sequence: frame.meta.sequence,
         });
         self.frame_at = Some(clock::now());
         if let Some(mut tracker) = self.tracker.take() {
-            let points_m = frame.cloud.points_m.clone();
             let generation = self.fit_generation;
             let jobs = self.jobs_tx.clone();
             tokio::task::spawn_blocking(move || {
