@@ -99,7 +99,7 @@ pub fn peer_certificate_check(data: &[u8]) {
 /// `WrenchStamped` returns a typed error, or a message that re-encodes to bytes decoding to
 /// the same message.
 pub fn decode_cdr_check(data: &[u8]) {
-    use teleecho_protocol::ros2::{PoseStamped, WrenchStamped};
+    use teleecho_dataplane::ros2::{PoseStamped, WrenchStamped};
     if let Ok(pose) = PoseStamped::decode_cdr(data) {
         let bytes = pose.encode_cdr().expect("a decoded pose re-encodes");
         assert_eq!(PoseStamped::decode_cdr(&bytes).expect("and decodes"), pose);

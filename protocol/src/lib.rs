@@ -9,10 +9,8 @@
 pub mod close;
 pub mod error;
 pub mod frame;
-pub mod keys;
 pub mod link;
 pub mod messages;
-pub mod ros2;
 pub mod types;
 pub mod validate;
 
@@ -24,6 +22,7 @@ pub use types::*;
 pub use validate::{Validate, ValidationError};
 
 /// Version of the control message set. Both sides exchange it in [`Hello`]/[`HelloAck`]
-/// and refuse a session whose version differs (there is one version so far; a later one
-/// may add a compatibility range).
-pub const PROTOCOL_VERSION: u16 = 1;
+/// and refuse a session whose version differs (a later version may add a compatibility
+/// range). Version 2 added the ambulance's description ([`AmbulanceDescription`]) to
+/// [`HelloAck`]: version 1 consoles planned with an arm of their own.
+pub const PROTOCOL_VERSION: u16 = 2;

@@ -5,11 +5,10 @@
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use teleecho_body::{BodyParams, Breathing, PatientPose};
 use teleecho_protocol::RobotMode;
 use teleecho_slave_core::robot::ControllerConfig;
-use teleecho_slave_sim::{
-    BodyParams, Breathing, PatientPose, PatientSource, SimRobotConfig, World, WorldOptions,
-};
+use teleecho_slave_sim::{PatientSource, SimRobotConfig, World, WorldOptions};
 
 use crate::robot::Rig;
 

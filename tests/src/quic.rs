@@ -5,14 +5,14 @@ use std::time::Duration;
 
 use quinn::{Connection, Endpoint};
 use rustls::pki_types::CertificateDer;
+use teleecho_console::ConsoleOptions;
 use teleecho_link::{
     CertificateAuthority, FrameReader, FrameWriter, Identity, IdentityRequest, LinkSettings,
     client_config, server_config,
 };
-use teleecho_master::ConsoleOptions;
 use teleecho_master_core::MasterConfig;
 use teleecho_protocol::{Hello, HelloAck, Message, PROTOCOL_VERSION, Role};
-use teleecho_slave::{Agent, AgentHandle, AgentOptions};
+use teleecho_slave_agent::{Agent, AgentHandle, AgentOptions};
 use teleecho_slave_core::SlaveConfig;
 
 /// The ambulance name the test fleet uses.
@@ -33,20 +33,22 @@ impl TestFleet {
     pub async fn start(config: SlaveConfig) -> TestFleet {
         let ca = CertificateAuthority::generate("test", 1).expect("CA");
         let ambulance = issue(&ca, Role::Ambulance, AMBULANCE);
-        let agent = Agent::spawn(AgentOptions {
-            listen: "127.0.0.1:0".parse().expect("addr"),
-            ca: ca.cert_der(),
-            identity: ambulance,
-            core: SlaveConfig {
-                ambulance_id: AMBULANCE.into(),
-                ..config
+        let agent = Agent::spawn(
+            AgentOptions {
+                listen: "127.0.0.1:0".parse().expect("addr"),
+                ca: ca.cert_der(),
+                identity: ambulance,
+                core: SlaveConfig {
+                    ambulance_id: AMBULANCE.into(),
+                    ..config
+                },
+                link: LinkSettings::default(),
+                controller: Default::default(),
+                data_plane: None,
+                cloud: None,
             },
-            link: LinkSettings::default(),
-            controller: Default::default(),
-            world: Default::default(),
-            data_plane: None,
-            cloud: None,
-        })
+            crate::sim_hardware(),
+        )
         .await
         .expect("agent starts");
         TestFleet { ca, agent }
@@ -120,6 +122,7 @@ impl RawConsole {
                 session_nonce: teleecho_protocol::SessionNonce([0; 16]),
                 heartbeat_interval_ms: 0,
                 peer_timeout_ms: 0,
+                ambulance: teleecho_robot_model::RobotModel::default().describe(),
             },
             writer: FrameWriter::new(send),
             reader: FrameReader::new(recv),
@@ -219,6 +222,7 @@ impl SilentAmbulance {
                 session_nonce: teleecho_protocol::SessionNonce([9; 16]),
                 heartbeat_interval_ms: 50,
                 peer_timeout_ms: 200,
+                ambulance: teleecho_robot_model::RobotModel::default().describe(),
             });
             let _ = writer.send(&ack).await;
             // Read and ignore everything until the console goes away.

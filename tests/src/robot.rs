@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use teleecho_protocol::{Plan, PlanHash, RobotMode};
-use teleecho_slave_core::robot::kinematics::Arm;
+use teleecho_robot_model::Arm;
 use teleecho_slave_core::robot::surface::SurfaceView;
 use teleecho_slave_core::robot::{Controller, ControllerConfig, ControllerEvent, RobotDriver};
 use teleecho_slave_core::{ApprovedPlan, ExecRequest};
@@ -218,7 +218,7 @@ impl Rig {
 /// The arm model the controller uses: the simulator's tool with the controller's margin.
 pub fn controller_arm(robot: &SimRobot) -> Arm {
     let mut arm = *robot.arm();
-    arm.joint_margin_rad = teleecho_slave_core::robot::kinematics::DEFAULT_JOINT_MARGIN_RAD;
+    arm.joint_margin_rad = teleecho_robot_model::DEFAULT_JOINT_MARGIN_RAD;
     arm
 }
 

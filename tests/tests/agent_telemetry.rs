@@ -8,21 +8,17 @@
 )]
 
 use std::time::Duration;
+use teleecho_testkit::free_port;
 
+use teleecho_dataplane::DataPlaneOptions;
+use teleecho_dataplane::ros2::{PoseStamped, WrenchStamped};
 use teleecho_link::{CertificateAuthority, IdentityRequest, LinkSettings};
 use teleecho_protocol::Role;
-use teleecho_protocol::ros2::{PoseStamped, WrenchStamped};
-use teleecho_slave::data_plane::DataPlaneOptions;
-use teleecho_slave::{Agent, AgentOptions};
+use teleecho_slave_agent::{Agent, AgentOptions};
 use teleecho_slave_core::SlaveConfig;
 use tokio::time::timeout;
 
 const DEADLINE: Duration = Duration::from_secs(20);
-
-fn free_port() -> u16 {
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    listener.local_addr().unwrap().port()
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_agent_streams_probe_pose_and_wrench_as_cdr_and_is_listed_by_liveliness() {
@@ -39,20 +35,22 @@ async fn the_agent_streams_probe_pose_and_wrench_as_cdr_and_is_listed_by_livelin
     data_plane.listen = vec![endpoint.clone()];
     let agent = timeout(
         DEADLINE,
-        Agent::spawn(AgentOptions {
-            listen: "127.0.0.1:0".parse().unwrap(),
-            ca: ca.cert_der(),
-            identity: ambulance.identity(),
-            core: SlaveConfig {
-                ambulance_id: "amb-7".into(),
-                ..SlaveConfig::default()
+        Agent::spawn(
+            AgentOptions {
+                listen: "127.0.0.1:0".parse().unwrap(),
+                ca: ca.cert_der(),
+                identity: ambulance.identity(),
+                core: SlaveConfig {
+                    ambulance_id: "amb-7".into(),
+                    ..SlaveConfig::default()
+                },
+                link: LinkSettings::default(),
+                controller: Default::default(),
+                data_plane: Some(data_plane),
+                cloud: None,
             },
-            link: LinkSettings::default(),
-            controller: Default::default(),
-            world: Default::default(),
-            data_plane: Some(data_plane),
-            cloud: None,
-        }),
+            teleecho_tests::sim_hardware(),
+        ),
     )
     .await
     .expect("in time")

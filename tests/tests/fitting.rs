@@ -10,16 +10,16 @@
     reason = "tests fail by panicking"
 )]
 
-#[path = "../../master/core/benches/support/mod.rs"]
-mod support;
-
 use std::sync::{Arc, OnceLock};
-
-use support::{
-    EvalModel, Rig, breathing_points, eval_model, fit_errors, fitted_height, height_above,
+use teleecho_testkit::bodies::unseen_bodies;
+use teleecho_testkit::rig::Rig;
+use teleecho_testkit::stats::correlation;
+use teleecho_tests::eval::{
+    EvalModel, breathing_points, eval_model, fit_errors, fitted_height, height_above,
 };
+
+use teleecho_body::{BodyParams, Breathing, synthesize};
 use teleecho_master_core::fit::{FitOptions, InitialGuess, TrackMode, Tracker, fit_cloud};
-use teleecho_slave_sim::{BodyParams, Breathing, synthesize};
 
 fn model() -> &'static EvalModel {
     static MODEL: OnceLock<EvalModel> = OnceLock::new();
@@ -69,7 +69,7 @@ fn acquires_the_default_patient_from_the_camera_cloud_alone() {
 #[test]
 fn unseen_bodies_fit_within_6_mm_of_the_true_skin() {
     let eval = model();
-    for (i, (label, body)) in support::unseen_bodies().into_iter().enumerate() {
+    for (i, (label, body)) in unseen_bodies().into_iter().enumerate() {
         if ![0, 2, 8].contains(&i) {
             continue;
         }
@@ -135,7 +135,7 @@ fn the_tracked_model_follows_breathing_at_chest_and_belly() {
                 - v.iter().copied().fold(f64::INFINITY, f64::min)
         };
         let (true_mm, fit_mm) = (range(true_z) * 1e3, range(fit_z) * 1e3);
-        let corr = support::correlation(true_z, fit_z);
+        let corr = correlation(true_z, fit_z);
         eprintln!(
             "{name}: true peak-to-peak {true_mm:.1} mm, model {fit_mm:.1} mm, correlation {corr:.2}"
         );

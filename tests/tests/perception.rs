@@ -10,13 +10,14 @@
 )]
 
 use nalgebra::{Isometry3, Vector3};
-use teleecho_slave::sim_cameras::{CloudOptions, sim_marker_specs};
+use teleecho_slave_agent::CloudSettings;
 use teleecho_slave_core::perception::registration::DEFAULT_MAX_RESIDUAL_M;
 use teleecho_slave_core::perception::{
     Cloud, MarkerSpec, RegistrationError, deproject_cropped, register_camera,
 };
 use teleecho_slave_sim::camera::scene::BODY_PART;
 use teleecho_slave_sim::camera::{KinectModel, Scene, SimCamera, default_markers};
+use teleecho_slave_sim::drivers::{SimCameraOptions, sim_marker_specs};
 use teleecho_slave_sim::{World, WorldOptions};
 
 struct Ambulance {
@@ -48,7 +49,7 @@ impl Ambulance {
     }
 
     fn cameras(&self, seed: u64, model: KinectModel) -> Vec<SimCamera> {
-        CloudOptions::default()
+        SimCameraOptions::default()
             .bed_from_cameras
             .iter()
             .enumerate()
@@ -131,7 +132,7 @@ fn merged_cropped_cloud_matches_the_depth_noise_model() {
     let amb = ambulance();
     let t_s = 0.7;
     let scene = amb.scene(t_s);
-    let crop = CloudOptions::default().crop(&amb.robot_base_from_bed);
+    let crop = CloudSettings::default().crop(&amb.robot_base_from_bed);
     let model = KinectModel::default();
     let mut merged = Cloud::default();
     let mut error = SurfaceError::default();

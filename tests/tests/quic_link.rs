@@ -11,8 +11,8 @@ mod common_plan;
 
 use std::time::Duration;
 
+use teleecho_console::{Console, ConsoleError};
 use teleecho_link::{CertificateAuthority, IdentityRequest, clock};
-use teleecho_master::{Console, ConsoleError};
 use teleecho_master_core::{MasterConfig, MasterEvent};
 use teleecho_protocol::{
     Approval, CloseCode, Command, CommandBody, Message, NackReason, PlanHash, PlanId, RejectReason,
@@ -35,7 +35,7 @@ async fn connect(fleet: &TestFleet, role: Role) -> Result<Console, ConsoleError>
     .expect("connect finished in time")
 }
 
-async fn expect_refused(options: teleecho_master::ConsoleOptions) -> ConsoleError {
+async fn expect_refused(options: teleecho_console::ConsoleOptions) -> ConsoleError {
     match tokio::time::timeout(DEADLINE, Console::connect(options))
         .await
         .expect("connect finished in time")
@@ -315,7 +315,7 @@ async fn the_ambulance_detects_a_silent_console_within_twice_the_timeout() {
 async fn the_console_detects_a_hung_ambulance_within_twice_the_timeout() {
     let silent = SilentAmbulance::start();
     let identity = issue(&silent.ca, Role::Console, "console-test");
-    let options = teleecho_master::ConsoleOptions {
+    let options = teleecho_console::ConsoleOptions {
         remote: silent.addr,
         ambulance: teleecho_tests::quic::AMBULANCE.into(),
         ca: silent.ca.cert_der(),

@@ -14,12 +14,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::{Isometry3, Point2, Translation3, UnitQuaternion, Vector3};
+use teleecho_body::Breathing;
 use teleecho_protocol::RobotMode;
 use teleecho_slave_core::robot::ControllerConfig;
 use teleecho_slave_core::robot::surface::{HeightField, SurfaceView};
 use teleecho_slave_sim::robot::probe_tool_for;
 use teleecho_slave_sim::tissue::CHEST_STIFFNESS_N_PER_M;
-use teleecho_slave_sim::{Breathing, SimRobotConfig, Skin, SkinPoint};
+use teleecho_slave_sim::{SimRobotConfig, Skin, SkinPoint};
 use teleecho_tests::approach::{HOLD_BAND_N, SETPOINT_N, land};
 use teleecho_tests::robot::Rig;
 

@@ -9,13 +9,13 @@
 
 use std::borrow::Cow;
 use std::time::Duration;
+use teleecho_testkit::free_port;
 
-use teleecho_protocol::ros2::{
+use teleecho_dataplane::ros2::{
     Header, Point, Pose, PoseStamped, Quaternion, Time, Vector3, Wrench, WrenchStamped,
 };
-use teleecho_slave::data_plane::{
-    DataPlane, DataPlaneKeys, DataPlaneOptions, TelemetryFeed, TelemetrySample,
-};
+use teleecho_dataplane::{DataPlaneKeys, DataPlaneOptions};
+use teleecho_slave_agent::data_plane::{DataPlane, TelemetryFeed, TelemetrySample};
 use tokio::time::timeout;
 use zenoh::Session;
 use zenoh::handlers::FifoChannelHandler;
@@ -26,12 +26,6 @@ use zenoh::sample::{Sample, SampleKind};
 const DEADLINE: Duration = Duration::from_secs(20);
 /// How often the readiness loop republishes while waiting for the first sample.
 const REPUBLISH_EVERY: Duration = Duration::from_millis(10);
-
-/// A loopback TCP port that was free a moment ago (bind port 0, read it, release it).
-fn free_port() -> u16 {
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    listener.local_addr().unwrap().port()
-}
 
 async fn open_data_plane(fleet: &str, ambulance: &str) -> (DataPlane, String) {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());

@@ -40,19 +40,18 @@
 use std::f64::consts::PI;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use teleecho_body::{BodyMesh, BodyParams, original_vertex_indices, synthesize};
 use teleecho_master_core::plan::{
     ArcPath, BodyFrame, IN_PLANE_TRIES_DEG, orientation_for, probe_rotation,
 };
 use teleecho_master_core::shape::{ModelLandmark, shipped_model};
-use teleecho_slave_core::robot::JOINTS;
-use teleecho_slave_core::robot::kinematics::{
-    Arm, D_BS_M, D_EW_M, D_SE_M, D_WF_M, JOINT_LIMITS_RAD, PROBE_TIP_OFFSET_M,
-};
+use teleecho_robot_model::iiwa::{D_BS_M, D_EW_M, D_SE_M, D_WF_M, JOINT_LIMITS_RAD};
+use teleecho_robot_model::probe::PROBE_TIP_OFFSET_M;
+use teleecho_robot_model::{Arm, JOINTS};
 use teleecho_slave_sim::camera::arm_geometry::LINK_RADIUS_M;
 use teleecho_slave_sim::camera::link_points_in_robot_base;
 use teleecho_slave_sim::camera::rig::DEFAULT_EYES_IN_BED;
 use teleecho_slave_sim::robot::{HOME_RAD, default_bed_from_robot_base, probe_tool_for};
-use teleecho_slave_sim::{BodyMesh, BodyParams, original_vertex_indices, synthesize};
 
 /// Entry pose distances tried, out along the normal, metres: 50 mm down to 20 mm.
 const ENTRY_M: [f64; 7] = [0.05, 0.045, 0.04, 0.035, 0.03, 0.025, 0.02];

@@ -3,6 +3,7 @@
 
 use std::io::Write;
 use std::time::{Duration, Instant};
+use teleecho_geometry::stats::{quantile, quantile_of_sorted};
 
 use quinn::Endpoint;
 use teleecho_link::{
@@ -15,15 +16,21 @@ use teleecho_protocol::{
 };
 use teleecho_slave_core::SlaveConfig;
 
-use crate::console::Console;
+use teleecho_console::Console;
+
 use crate::loopback;
 
 /// Round trips of a harmless command (hold) through the real agent, over loopback QUIC.
 pub async fn link(iterations: usize, out: &mut impl Write) -> anyhow::Result<()> {
+    let setup = loopback::SimSetup::from_request(&teleecho_console::local::LoopbackRequest {
+        zenoh_listen: None,
+        ..teleecho_console::local::LoopbackRequest::new(String::new())
+    })?;
     let lb = loopback::start(
         SlaveConfig::default(),
         MasterConfig::default(),
         LinkSettings::default(),
+        setup,
     )
     .await?;
     let connect_start = clock::now();
@@ -173,7 +180,10 @@ pub fn codec(out: &mut impl Write) -> anyhow::Result<()> {
             }
             decode.push(per_item(t, n));
         }
-        let (e, d) = (median(&mut encode), median(&mut decode));
+        let (e, d) = (
+            quantile(&encode, 0.5).unwrap_or(f64::NAN),
+            quantile(&decode, 0.5).unwrap_or(f64::NAN),
+        );
         let bytes = frame.len() as f64;
         writeln!(
             out,
@@ -251,16 +261,11 @@ fn per_item(start: Instant, n: usize) -> f64 {
     start.elapsed().as_secs_f64() * 1e9 / n as f64
 }
 
-fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
-}
-
-fn percentile(sorted: &[Duration], q: f64) -> Duration {
-    let index = ((sorted.len().saturating_sub(1)) as f64 * q).round() as usize;
-    sorted.get(index).copied().unwrap_or_default()
-}
-
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
+}
+
+/// The `q` quantile of durations sorted ascending; zero for none.
+fn percentile(sorted: &[Duration], q: f64) -> Duration {
+    quantile_of_sorted(sorted, q).unwrap_or_default()
 }

@@ -13,7 +13,9 @@ use teleecho_master_core::MasterConfig;
 use teleecho_protocol::Role;
 use teleecho_protocol::link::HeartbeatConfig;
 
-use crate::console::ConsoleOptions;
+use teleecho_console::ConsoleOptions;
+use teleecho_console::exam::ExamRequest;
+use teleecho_console::local::{LOOPBACK_ZENOH_LISTEN, LoopbackRequest};
 
 /// The TeleEcho sonographer's console. Connects to an ambulance over QUIC with mutual TLS,
 /// shows its state, and sends motion plans only after the operator approves them.
@@ -143,7 +145,7 @@ pub enum Tool {
     Model {
         /// What to do.
         #[command(subcommand)]
-        what: crate::model_cmd::ModelCommand,
+        what: teleecho_console::model_cmd::ModelCommand,
     },
     /// Measure the system on this machine.
     Bench {
@@ -278,14 +280,7 @@ impl MasterFile {
 /// Where the session goes.
 pub enum Target {
     /// An in-process simulated ambulance, its data plane listening on the endpoint if any.
-    Loopback {
-        /// The zenoh endpoint of its data plane.
-        zenoh_listen: Option<String>,
-        /// The simulated patient, breathing and arm.
-        world: teleecho_slave::sim::WorldOptions,
-        /// The simulated cameras' stream settings.
-        cloud: teleecho_slave::sim_cameras::CloudOptions,
-    },
+    Loopback(LoopbackRequest),
     /// A remote ambulance.
     Remote(ConsoleOptions),
 }
@@ -304,17 +299,6 @@ pub struct Resolved {
     pub operator: String,
     /// The headless exam to run, if `--protocol` was given.
     pub exam: Option<ExamRequest>,
-}
-
-/// A headless exam asked for on the command line.
-#[derive(Debug, Clone)]
-pub struct ExamRequest {
-    /// The protocol.
-    pub protocol: teleecho_master_core::shape::Protocol,
-    /// Where the JSON report goes.
-    pub report: Option<PathBuf>,
-    /// Where the fitted torso goes.
-    pub export_model: Option<PathBuf>,
 }
 
 /// The session settings every run takes from the flags, the config file and the
@@ -396,33 +380,24 @@ impl RunArgs {
         } = self.settings()?;
         let connect = self.connect.or(file.connect);
         let target = if self.loopback {
-            let mut world = teleecho_slave::sim::WorldOptions::default();
-            if let Some(path) = &self.patient {
-                world.patient = teleecho_slave::sim::PatientSource::Obj(path.clone());
-            }
-            if self.no_breathing {
-                world.breathing = teleecho_slave::sim::Breathing::off();
-            }
-            let mut cloud = teleecho_slave::sim_cameras::CloudOptions::default();
-            if let Some(seed) = self.seed {
-                cloud.seed = seed;
-            }
             if let Some(mm) = self.voxel_mm {
                 anyhow::ensure!(
                     mm.is_finite() && (2.0..=50.0).contains(&mm),
                     "--voxel-mm must be between 2 and 50, got {mm}"
                 );
-                cloud.voxel_m = mm * 1e-3;
             }
-            Target::Loopback {
+            Target::Loopback(LoopbackRequest {
+                breathing: !self.no_breathing,
+                patient: self.patient.clone(),
+                seed: self.seed,
+                voxel_mm: self.voxel_mm,
+                colour: false,
                 zenoh_listen: (!self.no_cloud).then(|| {
                     self.zenoh_listen
                         .clone()
-                        .unwrap_or_else(|| crate::loopback::LOOPBACK_ZENOH_LISTEN.into())
+                        .unwrap_or_else(|| LOOPBACK_ZENOH_LISTEN.into())
                 }),
-                world,
-                cloud,
-            }
+            })
         } else if let Some(remote) = connect {
             let certs = self.certs.or(file.certs).context(
                 "--connect needs --certs DIR with ca.crt and console.crt/.key \
@@ -452,7 +427,7 @@ impl RunArgs {
         };
         let seconds = match (&target, self.seconds) {
             (_, Some(n)) => Some(n),
-            (Target::Loopback { .. }, None) => Some(5),
+            (Target::Loopback(_), None) => Some(5),
             (Target::Remote(_), None) => None,
         };
         let exam = match self.protocol.as_deref() {

@@ -1,4 +1,8 @@
 //! `teleecho-master`: the sonographer's console. See `teleecho-master --help`.
+//!
+//! The window and the headless modes are the console's (`teleecho-console`); this program
+//! adds loopback, the simulated ambulance in this process ([`SimLoopback`]), which it hands
+//! to them as their local ambulance.
 #![allow(
     clippy::print_stdout,
     clippy::print_stderr,
@@ -8,16 +12,17 @@
 use std::io::{IsTerminal, Write};
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::Parser;
 use std::time::Duration;
 use teleecho_link::FleetFiles;
 
+use teleecho_console::local::{LOOPBACK_AMBULANCE, LOOPBACK_FLEET};
+use teleecho_console::{Console, exam, headless, stream};
 use teleecho_master::cli::{
     BenchTarget, CertsArgs, MasterArgs, RegistrationArgs, StreamArgs, Target, Tool, ZenohArgs,
 };
-use teleecho_master::{Console, bench, exam, headless, loopback, stream};
-use teleecho_slave_core::SlaveConfig;
+use teleecho_master::loopback::SimLoopback;
+use teleecho_master::{bench, loopback};
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
@@ -93,7 +98,7 @@ fn report(result: anyhow::Result<ExitCode>) -> ExitCode {
 /// The graphical console: in loopback, connected to a remote ambulance, or idle with its
 /// menus.
 fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
-    use teleecho_master::gui::{app, backend, command, window};
+    use teleecho_console::gui::{app, backend, command, window};
 
     let probes = window::Probes {
         screenshot: args.screenshot.clone(),
@@ -129,24 +134,14 @@ fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
             options.protocol = exam.protocol;
         }
         match resolved.target {
-            Target::Loopback {
-                zenoh_listen,
-                world,
-                cloud,
-            } => {
-                let mut cloud = cloud;
+            Target::Loopback(mut request) => {
                 // The window can colour the cloud by the cameras' colour.
-                cloud.codec.colour = true;
-                options.loopback = Some(command::LoopbackRequest {
-                    breathing: world.breathing.period_s().is_finite(),
-                    patient: match world.patient {
-                        teleecho_slave::sim::PatientSource::Obj(path) => Some(path),
-                        _ => None,
-                    },
-                    cloud,
-                    zenoh_listen: zenoh_listen
-                        .context("the window needs the point cloud: leave out --no-cloud")?,
-                });
+                request.colour = true;
+                anyhow::ensure!(
+                    request.zenoh_listen.is_some(),
+                    "the window needs the point cloud: leave out --no-cloud"
+                );
+                options.loopback = Some(request);
             }
             Target::Remote(remote) => {
                 let zenoh_connect = if remote_zenoh.is_empty() {
@@ -176,6 +171,7 @@ fn gui(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
         session,
         link,
         model: std::sync::Arc::new(teleecho_master_core::shape::shipped_model()?),
+        local: Some(std::sync::Arc::new(SimLoopback)),
     };
     window::run(backend, options, probes)?;
     Ok(ExitCode::SUCCESS)
@@ -188,7 +184,7 @@ async fn tool_or_headless(args: MasterArgs) -> anyhow::Result<ExitCode> {
         Some(Tool::Stream(stream_args)) => stream(&stream_args).await,
         Some(Tool::Registration(registration_args)) => registration(&registration_args).await,
         Some(Tool::Model { what }) => {
-            teleecho_master::model_cmd::run(&what, &mut std::io::stdout())
+            teleecho_console::model_cmd::run(&what, &mut std::io::stdout())
                 .map(|()| ExitCode::SUCCESS)
         }
         Some(Tool::Bench {
@@ -360,28 +356,24 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
     );
     let resolved = args.resolve()?;
     let mut out = std::io::stdout();
-    let (options, agent, watcher) = match resolved.target {
-        Target::Loopback {
-            zenoh_listen,
-            world,
-            cloud,
-        } => {
-            let lb = loopback::start_simulated(
-                SlaveConfig::default(),
+    let (options, local, watcher) = match resolved.target {
+        Target::Loopback(request) => {
+            let setup = loopback::SimSetup::from_request(&request)?;
+            let lb = loopback::start(
+                teleecho_slave_core::SlaveConfig::default(),
                 resolved.session,
                 resolved.link,
-                zenoh_listen.clone(),
-                world,
-                cloud,
+                setup.clone(),
             )
             .await?;
+            let zenoh_listen = setup.zenoh_listen.clone();
             if let (Some(request), Some(endpoint)) = (&resolved.exam, &zenoh_listen) {
                 writeln!(
                     out,
                     "loopback: simulated ambulance on {}, point clouds on zenoh at {endpoint}",
                     lb.agent.local_addr()
                 )?;
-                return exam::run_loopback(lb, request, endpoint, &resolved.operator, &mut out)
+                return exam::run_local(lb.into_local(), request, &resolved.operator, &mut out)
                     .await;
             }
             writeln!(
@@ -392,18 +384,17 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
             let watcher = match zenoh_listen {
                 Some(endpoint) => {
                     writeln!(out, "loopback: point clouds on zenoh at {endpoint}")?;
-                    Some(
-                        stream::watch(
-                            endpoint,
-                            loopback::LOOPBACK_FLEET,
-                            loopback::LOOPBACK_AMBULANCE,
-                        )
-                        .await?,
-                    )
+                    Some(stream::watch(endpoint, LOOPBACK_FLEET, LOOPBACK_AMBULANCE).await?)
                 }
                 None => None,
             };
-            (lb.console, Some((lb.agent, lb.world)), watcher)
+            let loopback::Loopback {
+                agent,
+                console,
+                setup,
+                ..
+            } = lb;
+            (console, Some((agent, setup.world)), watcher)
         }
         Target::Remote(options) => (options, None, None),
     };
@@ -421,8 +412,8 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
             ack.ambulance_id, ack.software_version, ack.granted_role
         )?;
     }
-    if let Some((_, world)) = &agent {
-        loopback::demo_exam(&mut console, world, &resolved.operator, &mut out).await?;
+    if let Some((_, world)) = &local {
+        loopback::demo::demo_exam(&mut console, world, &resolved.operator, &mut out).await?;
     }
     let health = tokio::select! {
         health = headless::run(&mut console, resolved.seconds, &mut out) => Some(health),
@@ -434,7 +425,7 @@ async fn run(args: teleecho_master::cli::RunArgs) -> anyhow::Result<ExitCode> {
         let (report, _) = watcher.finish().await;
         writeln!(out, "point-cloud stream: {}", stream_line(&report))?;
     }
-    if let Some((agent, _)) = agent {
+    if let Some((agent, _)) = local {
         agent.shutdown().await;
     }
     let Some(health) = health else {

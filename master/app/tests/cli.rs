@@ -7,9 +7,9 @@
     reason = "tests fail by panicking"
 )]
 
-use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use teleecho_testkit::free_port;
 
 fn master() -> Command {
     Command::new(env!("CARGO_BIN_EXE_teleecho-master"))
@@ -37,14 +37,6 @@ fn make_certs(dir: &Path) {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
-}
-
-/// A UDP port nothing listens on right now.
-fn free_port() -> u16 {
-    UdpSocket::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .expect("bind")
-        .port()
 }
 
 struct KillOnDrop(Child);

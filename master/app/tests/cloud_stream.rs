@@ -15,33 +15,35 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
+use teleecho_testkit::free_port;
 
-use teleecho_master::stream::{CloudSubscriber, StreamEndpoints, open_session, query_registration};
-use teleecho_slave::cloud_stream::ZenohCloudSink;
-use teleecho_slave::data_plane::{DataPlane, DataPlaneOptions};
-use teleecho_slave::perception::{CloudSink, EncodedFrame};
-use teleecho_slave::sim::{World, WorldOptions};
-use teleecho_slave::sim_cameras::{CloudOptions, virtual_perception};
+use teleecho_console::stream::{
+    CloudSubscriber, StreamEndpoints, open_session, query_registration,
+};
+use teleecho_dataplane::DataPlaneOptions;
+use teleecho_slave::sim_rig::virtual_perception;
+use teleecho_slave_agent::CloudSettings;
+use teleecho_slave_agent::cloud_stream::ZenohCloudSink;
+use teleecho_slave_agent::data_plane::DataPlane;
+use teleecho_slave_agent::perception::{CloudSink, EncodedFrame};
+use teleecho_slave_sim::WorldOptions;
+use teleecho_slave_sim::drivers::SimCameraOptions;
 use tokio::time::timeout;
 use zenoh::Wait;
 
-#[path = "../../../protocol/cloud/tests/common/python.rs"]
-mod python;
+use teleecho_testkit::python;
 
 const DEADLINE: Duration = Duration::from_secs(20);
 const FLEET: &str = "cloudtest";
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .expect("bind")
-        .port()
-}
-
 /// One real frame of the default simulated ambulance, rendered in virtual time.
 fn real_frame() -> EncodedFrame {
-    let world = World::build(&WorldOptions::default()).expect("world");
-    let mut perception = virtual_perception(&world, &CloudOptions::default()).expect("cameras");
+    let mut perception = virtual_perception(
+        &WorldOptions::default(),
+        &CloudSettings::default(),
+        &SimCameraOptions::default(),
+    )
+    .expect("cameras");
     perception.register().expect("co-registration");
     perception.next_frame().expect("frame")
 }

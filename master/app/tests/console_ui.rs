@@ -12,18 +12,19 @@
 use std::net::TcpListener;
 use std::sync::Arc;
 use std::time::Duration;
+use teleecho_testkit::free_port;
 
 use teleecho_link::clock;
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::{NodeT, Queryable};
 use nalgebra::{Isometry3, Translation3};
+use teleecho_console::gui::app::{AppOptions, ConsoleApp};
+use teleecho_console::gui::backend::{Backend, BackendOptions};
+use teleecho_console::gui::command::{Command, Issued, LoopbackRequest, Source};
+use teleecho_console::gui::input::DeviceKind;
+use teleecho_console::gui::snapshot::{Phase, Snapshot, TargetStatus};
 use teleecho_haptic::{Buttons, DeviceSample, ScriptedDevice};
-use teleecho_master::gui::app::{AppOptions, ConsoleApp};
-use teleecho_master::gui::backend::{Backend, BackendOptions};
-use teleecho_master::gui::command::{Command, Issued, LoopbackRequest, Source};
-use teleecho_master::gui::input::DeviceKind;
-use teleecho_master::gui::snapshot::{Phase, Snapshot, TargetStatus};
 use teleecho_protocol::RobotMode;
 
 const ESTOP: &str = "E-STOP (F12)";
@@ -31,19 +32,13 @@ const ABORT: &str = "Abort (Esc)";
 /// The first target the exam reaches from the robot at the patient's right.
 const TARGET: &str = "fast_subxiphoid";
 
-fn free_tcp_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .expect("bind")
-        .port()
-}
-
 fn app(loopback: Option<LoopbackRequest>) -> ConsoleApp {
     let backend = Backend::spawn(BackendOptions {
         operator: "test-operator".into(),
         session: teleecho_master_core::MasterConfig::default(),
         link: teleecho_link::LinkSettings::default(),
         model: Arc::new(teleecho_master_core::shape::shipped_model().expect("model")),
+        local: Some(Arc::new(teleecho_master::loopback::SimLoopback)),
     })
     .expect("backend");
     ConsoleApp::new(
@@ -211,10 +206,10 @@ fn a_bad_address_in_the_connect_form_is_refused_in_the_form() {
 
 #[test]
 fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
-    let zenoh_listen = format!("tcp/127.0.0.1:{}", free_tcp_port());
+    let zenoh_listen = format!("tcp/127.0.0.1:{}", free_port());
     let mut loopback = LoopbackRequest::new(zenoh_listen.clone());
     loopback.breathing = false;
-    loopback.cloud.seed = 3;
+    loopback.seed = Some(3);
     let mut h = harness(app(Some(loopback)));
     h.run();
 
@@ -426,7 +421,7 @@ fn the_operator_connects_to_a_remote_ambulance_by_address_and_certificates_and_l
     let slave = bin.with_file_name("teleecho-slave");
     assert!(slave.exists(), "build with `cargo test --workspace`");
     let listen = format!("127.0.0.1:{}", free_udp_port());
-    let zenoh = format!("tcp/127.0.0.1:{}", free_tcp_port());
+    let zenoh = format!("tcp/127.0.0.1:{}", free_port());
     let _ambulance = KillOnDrop(
         std::process::Command::new(slave)
             .args([
@@ -483,9 +478,9 @@ fn a_connection_cancelled_while_it_is_made_is_closed_when_it_answers() {
         request.breathing = false;
         Command::StartLoopback(request)
     };
-    send(&h, start(free_tcp_port()));
+    send(&h, start(free_port()));
     send(&h, Command::Disconnect);
-    send(&h, start(free_tcp_port()));
+    send(&h, start(free_port()));
     wait_until(
         &mut h,
         "the second session",

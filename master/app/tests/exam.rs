@@ -173,7 +173,7 @@ fn the_fast_exam_fits_plans_clear_lands_and_reports() {
     for field in ["rate_hz", "latency_ms_p50", "latency_ms_p99", "mbit_per_s"] {
         assert!(report["stream"][field].as_f64().unwrap() > 0.0, "{field}");
     }
-    let mesh = teleecho_slave_sim::load_obj(&model_path).expect("the fitted torso is an OBJ");
+    let mesh = teleecho_body::load_obj(&model_path).expect("the fitted torso is an OBJ");
     assert!(mesh.vertices_m.len() > 1000, "{}", mesh.vertices_m.len());
     // Bed frame: the torso lies on the bed, over its centre.
     let (lo, hi) = mesh.bounding_box_m().unwrap();

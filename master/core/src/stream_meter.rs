@@ -11,6 +11,8 @@
 //!   decode time and capture-to-decoded latency (which includes the time a frame waited
 //!   in the ring for the console).
 
+use teleecho_geometry::stats::quantile;
+
 /// One sample that reached the console's subscriber, decoded or not.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleArrival {
@@ -103,19 +105,8 @@ pub struct StreamMeter {
     decodes_s: std::collections::VecDeque<f64>,
 }
 
-/// The `q` quantile (0 to 1) of `values`, nearest rank; 0 for none.
-pub fn quantile(values: &[f64], q: f64) -> f64 {
-    if values.is_empty() {
-        return 0.0;
-    }
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let rank = (q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64).round() as usize;
-    sorted[rank.min(sorted.len() - 1)]
-}
-
 fn window_quantile(window: &std::collections::VecDeque<f64>, q: f64) -> f64 {
-    quantile(&window.iter().copied().collect::<Vec<_>>(), q)
+    quantile(&window.iter().copied().collect::<Vec<_>>(), q).unwrap_or(0.0)
 }
 
 fn push_windowed(window: &mut std::collections::VecDeque<f64>, value: f64) {
@@ -301,6 +292,6 @@ mod tests {
     #[test]
     fn an_empty_meter_reports_zeros() {
         assert_eq!(StreamMeter::new().report(), StreamReport::default());
-        assert_eq!(quantile(&[], 0.5), 0.0);
+        assert_eq!(window_quantile(&Default::default(), 0.5), 0.0);
     }
 }

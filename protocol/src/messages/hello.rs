@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::messages::AmbulanceDescription;
 use crate::types::{Role, SessionNonce};
 use crate::validate::{self, Validate, ValidationError};
 
@@ -25,7 +26,8 @@ pub struct Hello {
 ///
 /// Layout: `protocol_version` varint u16, `software_version` string, `ambulance_id` string,
 /// `granted_role` tag, `session_nonce` 16 bytes, `heartbeat_interval_ms` varint u32,
-/// `peer_timeout_ms` varint u32.
+/// `peer_timeout_ms` varint u32, then (protocol version 2 on) `ambulance`
+/// ([`AmbulanceDescription`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "arbitrary", derive(arbitrary::Arbitrary))]
 pub struct HelloAck {
@@ -43,6 +45,9 @@ pub struct HelloAck {
     pub heartbeat_interval_ms: u32,
     /// After this much silence the ambulance treats the console as lost, milliseconds.
     pub peer_timeout_ms: u32,
+    /// The ambulance's arm, probe and mount, which the console plans with (protocol
+    /// version 2 on).
+    pub ambulance: AmbulanceDescription,
 }
 
 /// The ambulance refuses the session; it closes the connection right after sending this.
@@ -98,7 +103,8 @@ impl Validate for Hello {
 impl Validate for HelloAck {
     fn validate(&self) -> Result<(), ValidationError> {
         validate::text("hello_ack.software_version", &self.software_version)?;
-        validate::text("hello_ack.ambulance_id", &self.ambulance_id)
+        validate::text("hello_ack.ambulance_id", &self.ambulance_id)?;
+        self.ambulance.validate()
     }
 }
 

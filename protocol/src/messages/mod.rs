@@ -4,6 +4,7 @@
 //! (a golden-bytes test pins them).
 
 mod command;
+mod description;
 mod heartbeat;
 mod hello;
 mod plan;
@@ -11,6 +12,10 @@ mod reply;
 mod telemetry;
 
 pub use command::{Abort, Approval, Command, CommandBody, EStop, ModeRequest, RequestedMode};
+pub use description::{
+    AmbulanceDescription, ArmDescription, DESCRIBED_JOINTS, JointDescription, MAX_LINK_M,
+    MAX_PROBE_FACE_M, ProbeDescription,
+};
 pub use heartbeat::{Heartbeat, HeartbeatEcho};
 pub use hello::{Hello, HelloAck, HelloReject, RejectReason};
 pub use plan::{Plan, PlanHash, ScanPoint, Waypoint};

@@ -27,7 +27,9 @@ use zenoh::qos::CongestionControl;
 use teleecho_cloud::{CameraRegistration, REGISTRATION_REPORT_VERSION, RegistrationReport};
 use tokio::sync::watch;
 
-use crate::data_plane::{CLOUD_PRIORITY, DataPlaneError};
+use teleecho_dataplane::CLOUD_PRIORITY;
+
+use crate::data_plane::DataPlaneError;
 use crate::perception::{CloudSink, EncodedFrame, Perception};
 
 /// zenoh encoding of the cloud payload: bytes, schema `draco` (a plain Draco bitstream).

@@ -1,25 +1,25 @@
 //! The ambulance agent's shell: a QUIC endpoint that feeds the sans-IO [`SlaveCore`] and
-//! carries out its outputs. One task owns the core; each connection has a reader and a
-//! writer task joined to it by bounded channels, so a slow console can only hurt itself.
+//! carries out its outputs, the 1 kHz robot loop on its own thread, the camera pipeline and
+//! the zenoh data plane. One task owns the core; each connection has a reader and a writer
+//! task joined to it by bounded channels, so a slow console can only hurt itself.
+//!
+//! The agent drives whatever [`Hardware`] it is given: the program that starts it builds
+//! the drivers (real ones, or the simulator's), the agent never knows which.
 //!
 //! [`SlaveCore`]: teleecho_slave_core::SlaveCore
+//! [`Hardware`]: teleecho_slave_core::Hardware
 
 mod agent;
-pub mod bench;
-pub mod bench_cloud;
-pub mod cli;
+mod cloud_settings;
 pub mod cloud_stream;
 mod connection;
+mod core_task;
 pub mod data_plane;
 pub mod loop_stats;
 pub mod perception;
 pub mod priority;
 pub mod robot_loop;
-pub mod sim_cameras;
-mod sim_driver;
 pub mod threaded_camera;
 
 pub use agent::{Agent, AgentHandle, AgentOptions};
-/// The simulated ambulance (bodies, arm, tissue, the simple landing planner), for loopback
-/// consoles that need to know what the simulated ambulance runs.
-pub use teleecho_slave_sim as sim;
+pub use cloud_settings::{CloudSettings, DEFAULT_VOXEL_M};

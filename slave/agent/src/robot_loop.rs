@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use std::borrow::Cow;
 use teleecho_link::clock;
 
-use teleecho_protocol::ros2::{self, Header, PoseStamped, Time, Wrench, WrenchStamped};
+use teleecho_dataplane::ros2::{self, Header, PoseStamped, Time, Wrench, WrenchStamped};
 use teleecho_slave_core::ExecRequest;
 use teleecho_slave_core::robot::pose::pose_from_isometry;
 use teleecho_slave_core::robot::surface::SurfaceView;

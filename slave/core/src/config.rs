@@ -2,8 +2,8 @@
 
 use std::time::Duration;
 
-use teleecho_protocol::PROTOCOL_VERSION;
 use teleecho_protocol::link::HeartbeatConfig;
+use teleecho_protocol::{AmbulanceDescription, PROTOCOL_VERSION};
 
 use crate::envelope::Envelope;
 
@@ -29,6 +29,9 @@ pub struct SlaveConfig {
     pub max_sessions: u32,
     /// The plan envelope.
     pub envelope: Envelope,
+    /// The arm, probe and mount this ambulance has, sent in `HelloAck` so consoles plan
+    /// with them (the agent describes its drivers here).
+    pub description: AmbulanceDescription,
 }
 
 impl Default for SlaveConfig {
@@ -43,6 +46,7 @@ impl Default for SlaveConfig {
             status_interval: Duration::from_secs(1),
             max_sessions: 8,
             envelope: Envelope::default(),
+            description: teleecho_robot_model::RobotModel::default().describe(),
         }
     }
 }

@@ -472,6 +472,7 @@ impl SlaveCore {
             session_nonce: nonce,
             heartbeat_interval_ms: millis(self.config.heartbeat.interval),
             peer_timeout_ms: millis(self.config.heartbeat.peer_timeout),
+            ambulance: self.config.description.clone(),
         };
         if let Some(session) = self.sessions.get_mut(&id) {
             session.phase = Phase::Established {

@@ -5,7 +5,7 @@
 
 use nalgebra::{Isometry3, Point3, Rotation3, UnitQuaternion, Vector3};
 use teleecho_protocol::{Plan, PlanId, Waypoint};
-use teleecho_slave_core::robot::kinematics::Arm;
+use teleecho_robot_model::Arm;
 use teleecho_slave_core::robot::pose::pose_from_isometry;
 use teleecho_slave_core::robot::surface::SurfaceView;
 use teleecho_slave_core::robot::{ArmSample, PlanRefusal, RobotLimits, check_plan};

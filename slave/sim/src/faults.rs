@@ -1,7 +1,7 @@
 //! Faults the simulator can inject, for the tests that prove each safety reaction.
 
 use nalgebra::Vector3;
-use teleecho_slave_core::robot::kinematics::JOINT_LIMITS_RAD;
+use teleecho_robot_model::iiwa::JOINT_LIMITS_RAD;
 use teleecho_slave_core::robot::{JOINTS, WrenchReading};
 
 /// One injected fault.

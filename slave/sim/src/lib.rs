@@ -1,12 +1,12 @@
-//! Simulated ambulance hardware. It grows with the ambulance issue (bodies, cameras) and the
-//! robot-loop issue (arm dynamics, tissue contact, force sensor); for now the arm holds its
-//! home pose and reports a state a real driver would report.
+//! Simulated ambulance hardware behind the traits real drivers implement: a patient on the
+//! bed (a body from `teleecho-body`, breathing), the arm under impedance control with its
+//! F/T sensor and tissue contact, two Kinect v1 cameras by z-buffer rasterisation with
+//! their noise model, the markers, and fault injection.
 
 mod arm;
-mod body;
-mod breathing;
 pub mod camera;
 pub mod demo_plan;
+pub mod drivers;
 pub mod faults;
 pub mod patient;
 pub mod robot;
@@ -14,12 +14,6 @@ pub mod tissue;
 pub mod world;
 
 pub use arm::SimArm;
-pub use body::{
-    BodyError, BodyMesh, BodyParams, Landmarks, LocalTargets, ObjError, ObjProblem, PatientPose,
-    RaceMix, TissueRegion, TorsoCoords, load_obj, original_vertex_indices, parse_obj, synthesize,
-    synthesize_with_local, synthesize_with_race,
-};
-pub use breathing::{Breathing, BreathingError};
 pub use camera::{KinectModel, Marker, Scene, SimCamera, default_markers, default_rig};
 pub use faults::SimFault;
 pub use patient::{PatientError, SimPatient};

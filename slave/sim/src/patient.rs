@@ -4,11 +4,11 @@
 use nalgebra::Point3;
 use teleecho_slave_core::robot::surface::{HeightField, SurfaceError, SurfaceView};
 
-use crate::body::{BodyMesh, Landmarks, TissueRegion};
-use crate::breathing::Breathing;
 use crate::tissue::{
     BELLY_STIFFNESS_N_PER_M, CHEST_STIFFNESS_N_PER_M, OTHER_STIFFNESS_N_PER_M, Skin, SkinPoint,
 };
+use teleecho_body::Breathing;
+use teleecho_body::{BodyMesh, Landmarks, TissueRegion};
 
 /// Cell size of the patient's height field, metres: fine against the probe's 20 mm radius
 /// and the 2 mm position tolerances, coarse enough to build in tens of milliseconds.
@@ -31,7 +31,7 @@ pub enum PatientError {
     Surface(#[from] SurfaceError),
     /// The breathing settings are invalid.
     #[error("{0}")]
-    Breathing(#[from] crate::breathing::BreathingError),
+    Breathing(#[from] teleecho_body::BreathingError),
 }
 
 impl SimPatient {
@@ -46,7 +46,12 @@ impl SimPatient {
         } else {
             Breathing::off()
         };
-        let heights = mesh_in_bed.height_field(SKIN_CELL_M, 0.03)?;
+        let heights = HeightField::from_triangles(
+            &mesh_in_bed.vertices_m,
+            &mesh_in_bed.triangles,
+            SKIN_CELL_M,
+            0.03,
+        )?;
         Ok(SimPatient {
             mesh: mesh_in_bed,
             landmarks,

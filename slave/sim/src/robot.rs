@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
-use teleecho_slave_core::robot::kinematics::{Arm, default_probe_tool};
+use teleecho_robot_model::{Arm, default_probe_tool};
 use teleecho_slave_core::robot::{
     ArmSample, CartesianCommand, DriverError, JOINTS, RobotDriver, RobotReading, Stiffness,
     WrenchReading,
@@ -258,6 +258,11 @@ impl SimRobot {
             joint_positions_rad: self.q_rad,
             joint_velocities_rad_per_s: self.q_velocity_rad_per_s,
         }
+    }
+
+    /// The settings the arm was built with.
+    pub fn config(&self) -> &SimRobotConfig {
+        &self.config
     }
 
     /// Where the robot base stands on the bed.

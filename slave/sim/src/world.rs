@@ -6,10 +6,10 @@ use std::sync::Arc;
 
 use teleecho_slave_core::robot::surface::SurfaceView;
 
-use crate::body::{BodyError, BodyParams, ObjError, PatientPose, load_obj, synthesize};
-use crate::breathing::Breathing;
 use crate::patient::{PatientError, SimPatient};
 use crate::robot::{SimRobot, SimRobotConfig};
+use teleecho_body::Breathing;
+use teleecho_body::{BodyError, BodyParams, ObjError, PatientPose, load_obj, synthesize};
 
 /// Half the width of the linear probe's face, metres: the radius clearances allow for.
 pub const PROBE_RADIUS_M: f64 = 0.02;

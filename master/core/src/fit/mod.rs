@@ -40,9 +40,6 @@ mod shape_update;
 mod surface;
 mod tracker;
 
-#[cfg(test)]
-mod tests;
-
 pub use cloud::{CloudOptions, PreparedCloud};
 pub use fitter::{Fit, FitOptions, fit_cloud};
 pub use icp::{IcpMetric, IcpOptions};

@@ -38,6 +38,3 @@ pub use reach::{ReachModel, ReachShell};
 pub use refusal::PlanRefusal;
 pub use target::{IN_PLANE_TRIES_DEG, TargetGoal, orientation_for};
 pub use timing::{MotionLimits, Trapezoid, unit_profile};
-
-#[cfg(test)]
-mod tests;

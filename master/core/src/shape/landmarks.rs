@@ -226,7 +226,7 @@ impl ModelLandmark {
     }
 
     /// The landmark's point on a full MakeHuman-topology mesh whose vertex `i` has original
-    /// index `i` (a body from `teleecho_slave_sim::synthesize`, posed or not).
+    /// index `i` (a body from `teleecho_body::synthesize`, posed or not).
     pub fn position_on_original_mesh(
         &self,
         vertices_m: &[Point3<f64>],
@@ -254,7 +254,7 @@ fn barycentric_point(corners: [Point3<f64>; 3], w: [f64; 3]) -> Option<Point3<f6
 }
 
 /// The anatomical landmarks of one shape (for targets: of the mean shape), model frame,
-/// metres: the points `teleecho_slave_sim::Landmarks` finds on a MakeHuman body (see
+/// metres: the points `teleecho_body::Landmarks` finds on a MakeHuman body (see
 /// its table of vertices), given here as plain points so this crate stays free of the
 /// simulator. "Left" is the patient's left (+x).
 #[derive(Debug, Clone, Copy, PartialEq)]

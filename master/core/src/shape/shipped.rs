@@ -14,8 +14,8 @@ pub fn shipped_model() -> Result<TorsoModel, FileError> {
 #[cfg(test)]
 mod tests {
     use nalgebra::Point3;
+    use teleecho_body::{BodyParams, synthesize};
     use teleecho_geometry::fit_rigid_weighted;
-    use teleecho_slave_sim::{BodyParams, synthesize};
 
     use super::*;
     use crate::shape::Protocol;

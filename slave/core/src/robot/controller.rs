@@ -18,7 +18,6 @@ use teleecho_protocol::{FaultCode, PlanId, RobotMode};
 use super::driver::{CartesianCommand, RobotReading, Stiffness, WrenchReading};
 use super::events::ControllerEvent;
 use super::force::{FilteredForce, ForceGains, ForceLoop};
-use super::kinematics::Arm;
 use super::limits::RobotLimits;
 use super::plan_check::{CheckedPlan, check_plan};
 use super::pose::{along_axis, pose_error, probe_axis};
@@ -26,6 +25,7 @@ use super::sensor::{SampleVerdict, SensorCheck, SensorLimits};
 use super::shaper::{MotionBounds, Shaper};
 use super::surface::SurfaceView;
 use crate::exec::ExecRequest;
+use teleecho_robot_model::Arm;
 
 /// Everything the controller is tuned with.
 #[derive(Debug, Clone, PartialEq)]

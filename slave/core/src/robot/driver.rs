@@ -8,8 +8,7 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-/// Number of joints of the arms TeleEcho drives.
-pub const JOINTS: usize = 7;
+pub use teleecho_robot_model::JOINTS;
 
 /// What the arm measured at the start of a tick.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,7 +5,6 @@ pub mod controller;
 pub mod driver;
 pub mod events;
 pub mod force;
-pub mod kinematics;
 pub mod limits;
 pub mod plan_check;
 pub mod pose;

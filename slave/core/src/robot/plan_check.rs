@@ -7,11 +7,11 @@ use teleecho_protocol::{Plan, PlanId};
 
 use super::controller::in_corridor;
 use super::driver::ArmSample;
-use super::kinematics::Arm;
 use super::limits::RobotLimits;
 use super::pose::{isometry_from_pose, pose_error, probe_axis};
 use super::surface::SurfaceView;
 use crate::envelope::Envelope;
+use teleecho_robot_model::Arm;
 
 /// Path samples are checked at least this densely, metres.
 const CHECK_STEP_M: f64 = 0.005;

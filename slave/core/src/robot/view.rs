@@ -5,9 +5,9 @@
 use std::sync::Arc;
 
 use super::driver::ArmSample;
-use super::kinematics::Arm;
 use super::limits::RobotLimits;
 use super::surface::SurfaceView;
+use teleecho_robot_model::Arm;
 
 /// A snapshot of the robot side for plan checks outside the loop.
 #[derive(Debug, Clone)]

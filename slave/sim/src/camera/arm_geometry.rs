@@ -7,8 +7,9 @@
 //! the rebuilt chain ends at [`Arm::robot_base_from_flange`].
 
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+use teleecho_robot_model::Arm;
+use teleecho_robot_model::iiwa::{D_BS_M, D_EW_M, D_SE_M, D_WF_M};
 use teleecho_slave_core::robot::JOINTS;
-use teleecho_slave_core::robot::kinematics::{Arm, D_BS_M, D_EW_M, D_SE_M, D_WF_M};
 
 use super::scene::{ARM_PART, ARM_RGB, PROBE_PART, PROBE_RGB, Scene};
 

@@ -28,8 +28,8 @@ pub use raster::{NO_SURFACE, Raster};
 pub use rig::{SimCamera, default_bed_from_cameras, default_rig, look_at};
 pub use scene::{Bed, Rgb, Scene, ScenePart};
 
-use crate::body::BodyMesh;
 use crate::robot::SimRobot;
+use teleecho_body::BodyMesh;
 
 /// Height of the ambulance floor in the bed frame, metres (a stretcher's top stands about
 /// 0.9 m above it).

@@ -10,7 +10,7 @@ use std::ops::Range;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use crate::body::BodyMesh;
+use teleecho_body::BodyMesh;
 
 /// An 8-bit RGB colour.
 pub type Rgb = [u8; 3];

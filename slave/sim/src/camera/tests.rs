@@ -4,8 +4,8 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use teleecho_slave_core::perception::{Intrinsics, RgbdFrame};
 
 use super::*;
-use crate::body::{BodyParams, synthesize};
 use crate::robot::{SimRobot, SimRobotConfig};
+use teleecho_body::{BodyParams, synthesize};
 
 /// A camera `height_m` above the bed origin looking straight down.
 fn looking_down(height_m: f64) -> Isometry3<f64> {
