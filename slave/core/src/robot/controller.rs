@@ -1,9 +1,9 @@
 //! The 1 kHz robot controller (sans-IO): `step(now, reading) -> command` over the modes of
 //! docs/safety.md, with every limit enforced at every tick whatever the plan says.
 //!
-//! Flow of one approved plan (seeds 000 and 003): **Moving** along the plan's free path to
-//! the entry pose above the goal; the entry pose counts as reached within 2 mm and
-//! 0.03 rad (seed 000's isContact); a short tare of the F/T sensor; **Approaching**
+//! Flow of one approved plan (Ma et al. and Zhang et al.): **Moving** along the plan's free
+//! path to the entry pose above the goal; the entry pose counts as reached within 2 mm and
+//! 0.03 rad (Ma et al.'s isContact); a short tare of the F/T sensor; **Approaching**
 //! straight along the goal's probe axis; on first touch **Contact**, where a PI force loop
 //! on the probe axis regulates the force to the plan's setpoint; then the probe stays in
 //! contact until the operator aborts or retracts. **Retracting** lifts back to the entry
@@ -18,6 +18,7 @@ use teleecho_protocol::{FaultCode, PlanId, RobotMode};
 use super::driver::{CartesianCommand, RobotReading, Stiffness, WrenchReading};
 use super::events::ControllerEvent;
 use super::force::{FilteredForce, ForceGains, ForceLoop};
+use super::guards::{self, Breach, Reaction};
 use super::kinematics::Arm;
 use super::limits::RobotLimits;
 use super::plan_check::{CheckedPlan, check_plan};
@@ -25,7 +26,7 @@ use super::pose::{along_axis, pose_error, probe_axis};
 use super::sensor::{SampleVerdict, SensorCheck, SensorLimits};
 use super::shaper::{MotionBounds, Shaper};
 use super::surface::SurfaceView;
-use crate::exec::ExecRequest;
+use crate::exec::{ApprovedPlan, ExecRequest};
 
 /// Everything the controller is tuned with.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,9 +59,9 @@ pub struct ControllerConfig {
     /// Distance jumped back along the probe axis when the force cap is breached, metres.
     pub back_off_m: f64,
     /// While scanning, the probe tilts about its y axis towards the end of the face that
-    /// presses harder (seed 001's fine adjustment) at this rate per N m of torque, rad/s.
+    /// presses harder (Yang et al.'s fine adjustment) at this rate per N m of torque, rad/s.
     pub scan_tilt_gain_rad_per_s_per_n_m: f64,
-    /// Fastest tilt while scanning, rad/s (seed 001 adjusts by at most 0.2 degrees a step).
+    /// Fastest tilt while scanning, rad/s (Yang et al. adjust by at most 0.2 degrees a step).
     pub scan_tilt_rate_rad_per_s: f64,
     /// Largest total tilt a scan may add, radians.
     pub scan_max_tilt_rad: f64,
@@ -139,17 +140,6 @@ impl Phase {
                 | Phase::Scanning
         )
     }
-}
-
-/// What a breach makes the controller do.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Reaction {
-    /// Stop where the probe is (decelerating within the limits) and hold.
-    Hold,
-    /// Lift back along the probe axis to the entry pose, then hold in Fault.
-    Retract,
-    /// Jump the commanded pose back along the probe axis at once, then retract.
-    BackOff,
 }
 
 /// A snapshot for telemetry and tests.
@@ -407,14 +397,14 @@ impl Controller {
     /// measurements. Returns the command for the arm.
     pub fn step(&mut self, now_s: f64, reading: &RobotReading) -> CartesianCommand {
         let (dt_s, dt_raw_s) = self.tick_interval(now_s);
-        if !arm_sample_finite(&reading.arm) {
+        if !guards::arm_sample_finite(&reading.arm) {
             // Never copy a broken sample into a command: keep the last good one and stop.
             if !matches!(self.phase, Phase::Fault | Phase::EStop) {
-                self.breach(
-                    FaultCode::Sensor,
-                    "arm state is not finite".into(),
-                    Reaction::Hold,
-                );
+                self.breach(Breach {
+                    code: FaultCode::Sensor,
+                    detail: "arm state is not finite".into(),
+                    reaction: Reaction::Hold,
+                });
             }
             return self.command();
         }
@@ -443,22 +433,18 @@ impl Controller {
             _ => period_s,
         };
         self.last_step_s = Some(now_s);
-        let limits = &self.config.limits;
-        if dt_s > limits.overrun_gap_s {
+        if dt_s > self.config.limits.overrun_gap_s {
             self.late_in_row += 1;
-            // A single long gap counts every tick it swallowed.
-            let missed = ((dt_s / period_s).round() as u32).saturating_sub(1);
-            let missed = missed.max(self.late_in_row);
-            if missed >= limits.overruns_in_row_fault && self.phase.is_active() {
-                let detail = format!(
-                    "{missed} control ticks missed in a row (last gap {:.1} ms)",
-                    dt_s * 1e3
-                );
-                self.breach(
-                    FaultCode::ControllerOverrun,
-                    detail,
+            if self.phase.is_active()
+                && let Some(breach) = guards::overrun(
+                    dt_s,
+                    period_s,
+                    self.late_in_row,
+                    &self.config.limits,
                     self.reaction_for_motion(),
-                );
+                )
+            {
+                self.breach(breach);
             }
         } else {
             self.late_in_row = 0;
@@ -468,10 +454,7 @@ impl Controller {
     }
 
     fn watch_link(&mut self, now_s: f64) {
-        let timeout_s = self.config.limits.watchdog_timeout_s;
-        let silent = self
-            .last_link_pulse_s
-            .is_none_or(|pulse| now_s - pulse > timeout_s);
+        let silent = guards::link_silent(self.last_link_pulse_s, now_s, &self.config.limits);
         if silent && self.phase.is_active() && !self.link_lost {
             self.watchdog_tripped = true;
             self.on_link_lost();
@@ -488,13 +471,8 @@ impl Controller {
                 self.force_in_base_n = reading.arm.robot_base_from_probe_tip.rotation
                     * (raw.force_n - self.bias.force_n);
             }
-            let total_n = (raw.force_n - self.bias.force_n).norm();
-            if total_n > self.config.limits.force_cap_n {
-                let detail = format!(
-                    "sensed force {total_n:.1} N above the {:.1} N cap",
-                    self.config.limits.force_cap_n
-                );
-                self.back_off(now_s, FaultCode::ForceLimit, detail);
+            if let Some(breach) = guards::force_cap(raw, &self.bias, &self.config.limits) {
+                self.back_off(now_s, breach);
             }
         }
         // After a sensor fault only the cap above is still trusted, never the regulation.
@@ -510,7 +488,11 @@ impl Controller {
                 } else {
                     Reaction::Hold
                 };
-                self.breach(FaultCode::Sensor, fault.to_string(), reaction);
+                self.breach(Breach {
+                    code: FaultCode::Sensor,
+                    detail: fault.to_string(),
+                    reaction,
+                });
                 return None;
             }
         };
@@ -526,85 +508,46 @@ impl Controller {
         Some(self.filtered.value_n())
     }
 
+    /// The measured arm, whenever it moves on its own (retracting included).
     fn check_arm(&mut self, reading: &RobotReading) {
         if !self.phase.is_active() && !matches!(self.phase, Phase::Retracting { .. }) {
             return;
         }
-        let arm = &reading.arm;
-        let tip = Point3::from(arm.robot_base_from_probe_tip.translation.vector);
-        let joints_finite = arm.joint_positions_rad.iter().all(|q| q.is_finite());
-        if !joints_finite || !tip.coords.iter().all(|v| v.is_finite()) {
-            self.breach(
-                FaultCode::Sensor,
-                "arm state is not finite".into(),
-                Reaction::Hold,
-            );
-            return;
-        }
-        if let Some((joint, distance_rad)) = self.arm.near_limit(&arm.joint_positions_rad) {
-            let detail = format!(
-                "joint {} within {:.1} deg of its limit",
-                joint + 1,
-                distance_rad.to_degrees()
-            );
-            self.breach(FaultCode::JointLimit, detail, Reaction::Hold);
-            return;
-        }
-        if !self.config.limits.in_workspace(&tip) {
-            self.breach(
-                FaultCode::Workspace,
-                format!(
-                    "probe at {:?} m left the workspace box",
-                    tip.coords.as_slice()
-                ),
-                Reaction::Hold,
-            );
-            return;
-        }
-        let bound = self.bounds().speed_m_per_s * self.config.limits.measured_speed_factor;
-        let speed = arm.tip_velocity_m_per_s.norm();
-        if speed > bound.max(0.01) {
-            let detail = format!("probe moved at {speed:.3} m/s, above {bound:.3} m/s");
-            self.breach(FaultCode::SpeedLimit, detail, self.reaction_for_motion());
-            return;
-        }
-        // The arm must follow its command: if it does not (its own protective stop, a
-        // refused command, an obstacle holding it) the command must not run away from it.
-        if let Some(shaper) = &self.shaper {
-            let lag_m = (shaper.pose().translation.vector - tip.coords).norm();
-            let limit_m = self.config.limits.max_tracking_error_m;
-            if lag_m > limit_m {
-                let detail = format!(
-                    "the arm is {:.0} mm behind its command (at most {:.0} mm)",
-                    lag_m * 1e3,
-                    limit_m * 1e3
-                );
-                self.breach(FaultCode::SpeedLimit, detail, self.reaction_for_motion());
-            }
+        let commanded = self.shaper.as_ref().map(|shaper| *shaper.pose());
+        if let Some(breach) = guards::arm_state(
+            &reading.arm,
+            &self.arm,
+            &self.config.limits,
+            self.bounds().speed_m_per_s,
+            commanded.as_ref(),
+            self.reaction_for_motion(),
+        ) {
+            self.breach(breach);
         }
     }
 
+    /// The force's rate in contact, and contact where none is expected (free motion).
     fn check_force(&mut self, now_s: f64, axial_n: f64, raw: &WrenchReading) {
-        let limits = &self.config.limits;
         let rate = self.filtered.rate_n_per_s();
-        if self.in_contact && rate.abs() > limits.force_rate_limit_n_per_s {
-            let detail = format!(
-                "force changed at {rate:.0} N/s, above {:.0} N/s",
-                limits.force_rate_limit_n_per_s
-            );
-            self.back_off(now_s, FaultCode::ForceLimit, detail);
+        if self.in_contact
+            && let Some(breach) = guards::force_rate(rate, &self.config.limits)
+        {
+            self.back_off(now_s, breach);
             return;
         }
         let free_motion =
             matches!(self.phase, Phase::Moving { .. } | Phase::Holding) && !self.in_contact;
-        let total_n = (raw.force_n - self.bias.force_n).norm();
-        if free_motion && total_n > limits.free_contact_force_n {
-            let detail =
-                format!("unexpected contact: {total_n:.1} N in free motion (axial {axial_n:.1} N)");
-            self.breach(FaultCode::ForceLimit, detail, Reaction::BackOff);
+        if free_motion
+            && let Some(breach) =
+                guards::unexpected_contact(raw, &self.bias, axial_n, &self.config.limits)
+        {
+            self.breach(breach);
         }
     }
 
+    /// Each phase's desired pose and velocity this tick, and the phase changes its
+    /// progress makes (the entry pose reached, the tare done, the first touch, the
+    /// retraction's end); then the shaper moves the command towards them.
     fn advance(&mut self, now_s: f64, dt_s: f64, measured: &Isometry3<f64>, force_n: Option<f64>) {
         let mut desired = self.hold.unwrap_or(*measured);
         let mut velocity = Vector3::zeros();
@@ -626,13 +569,14 @@ impl Controller {
                         && dr <= limits.reach_tolerance_rad
                     {
                         self.begin_tare(now_s);
-                    } else if t_s > running.checked.duration_s + self.config.reach_timeout_s {
-                        let detail = format!(
-                            "entry pose not reached ({:.1} mm, {:.3} rad off)",
-                            dp * 1e3,
-                            dr
-                        );
-                        self.breach(FaultCode::Workspace, detail, Reaction::Hold);
+                    } else if let Some(breach) = guards::entry_overdue(
+                        t_s,
+                        running.checked.duration_s,
+                        self.config.reach_timeout_s,
+                        dp,
+                        dr,
+                    ) {
+                        self.breach(breach);
                     }
                 }
             }
@@ -751,7 +695,7 @@ impl Controller {
         }
     }
 
-    /// Advances the scan (seed 001): along its timeline only while the force is inside the
+    /// Advances the scan (Yang et al.): along its timeline only while the force is inside the
     /// band, tilting towards the end of the face that presses harder. Returns the entry
     /// pose moved across the skin and the lateral velocity; ends the scan (back to Contact,
     /// holding the force at the last point) when the timeline is done.
@@ -797,6 +741,8 @@ impl Controller {
         Some((pose, lateral))
     }
 
+    /// Moves the commanded pose towards `desired` within the mode's bounds, the box and,
+    /// in free motion, the clearance above the patient.
     fn shape(&mut self, desired: &Isometry3<f64>, velocity: &Vector3<f64>, dt_s: f64) {
         let bounds = self.bounds();
         let limits = self.config.limits.clone();
@@ -808,7 +754,7 @@ impl Controller {
         // would move an arm parked outside the box without any approval).
         let moving = self.phase.is_active() || matches!(self.phase, Phase::Retracting { .. });
         let clamped = if moving {
-            clamp_to_box(desired, &limits)
+            guards::clamp_to_box(desired, &limits)
         } else {
             *desired
         };
@@ -826,23 +772,15 @@ impl Controller {
         let Some(surface) = &self.surface else {
             return;
         };
-        let clearance_m = surface.clearance_m(&point);
-        let in_corridor = self
-            .entry
-            .is_some_and(|entry| in_corridor(&entry, &point, limits.approach_corridor_m));
-        if clearance_m < limits.min_clearance_m && !in_corridor {
+        if let Some(breach) = guards::clearance(surface, &point, self.entry.as_ref(), &limits) {
             shaper.jump_to(before);
             if matches!(self.phase, Phase::Moving { .. }) {
-                let detail = format!(
-                    "commanded probe would pass {:.1} mm from the patient (minimum {:.0} mm)",
-                    clearance_m * 1e3,
-                    limits.min_clearance_m * 1e3
-                );
-                self.breach(FaultCode::Workspace, detail, Reaction::Hold);
+                self.breach(breach);
             }
         }
     }
 
+    /// The command for the arm: the shaped pose, with the impedance of the phase.
     fn command(&self) -> CartesianCommand {
         let stiffness =
             if self.in_contact || matches!(self.phase, Phase::Approaching | Phase::Contact) {
@@ -862,6 +800,7 @@ impl Controller {
         }
     }
 
+    /// The speed, acceleration and angular speed bounds of the current mode.
     fn bounds(&self) -> MotionBounds {
         let l = &self.config.limits;
         if self.in_contact
@@ -890,7 +829,7 @@ impl Controller {
         }
     }
 
-    fn start_plan(&mut self, now_s: f64, approved: &crate::exec::ApprovedPlan) {
+    fn start_plan(&mut self, now_s: f64, approved: &ApprovedPlan) {
         let plan_id = approved.plan.plan_id;
         let refuse = |this: &mut Controller, detail: String| {
             this.events
@@ -940,6 +879,7 @@ impl Controller {
         self.set_phase(Phase::Moving { started_s: now_s });
     }
 
+    /// At the entry pose: starts averaging the F/T sensor to remove its bias.
     fn begin_tare(&mut self, now_s: f64) {
         self.tare_sum = Vector3::zeros();
         self.tare_torque_sum = Vector3::zeros();
@@ -947,6 +887,7 @@ impl Controller {
         self.set_phase(Phase::Taring { started_s: now_s });
     }
 
+    /// Ends the tare: approaches with the bias removed, or holds if the bias is implausible.
     fn finish_tare(&mut self) {
         let n = f64::from(self.tare_samples.max(1));
         let bias = WrenchReading {
@@ -962,11 +903,17 @@ impl Controller {
             }
             Err(fault) => {
                 self.sensor_ok = false;
-                self.breach(FaultCode::Sensor, fault.to_string(), Reaction::Hold);
+                self.breach(Breach {
+                    code: FaultCode::Sensor,
+                    detail: fault.to_string(),
+                    reaction: Reaction::Hold,
+                });
             }
         }
     }
 
+    /// Reports the landing once the force has stayed at the setpoint for `settle_s`, and
+    /// starts the plan's scan if it has one.
     fn watch_landing(&mut self, now_s: f64, force_n: Option<f64>) {
         let (Some(force_n), Some(force_loop)) = (force_n, &self.force_loop) else {
             return;
@@ -1003,16 +950,14 @@ impl Controller {
         let Some(max_depth_m) = self.max_depth_m else {
             return;
         };
-        if self.depth_m > max_depth_m {
+        if let Some(breach) = guards::past_goal(self.depth_m, max_depth_m, &self.config.limits) {
             self.depth_m = max_depth_m;
-            let detail = format!(
-                "no expected contact force {:.0} mm past the planned landing point",
-                self.config.limits.max_depth_past_goal_m * 1e3
-            );
-            self.breach(FaultCode::Workspace, detail, Reaction::Retract);
+            self.breach(breach);
         }
     }
 
+    /// How deep below the entry pose, along its probe axis, `measured` is (0 without an
+    /// entry pose), metres.
     fn measured_depth(&self, measured: &Isometry3<f64>) -> f64 {
         match self.entry {
             Some(entry) => {
@@ -1022,6 +967,8 @@ impl Controller {
         }
     }
 
+    /// What a breach of a motion limit calls for in this phase: retract while pressing
+    /// (approaching or in contact), hold in free motion.
     fn reaction_for_motion(&self) -> Reaction {
         if self.in_contact || matches!(self.phase, Phase::Approaching) {
             Reaction::Retract
@@ -1030,6 +977,8 @@ impl Controller {
         }
     }
 
+    /// The link to the commanding console is lost: retract while pressing, hold in free
+    /// motion.
     fn on_link_lost(&mut self) {
         self.link_lost = true;
         if !self.phase.is_active() {
@@ -1053,6 +1002,7 @@ impl Controller {
         }
     }
 
+    /// Latches the emergency stop where the probe is.
     fn estop(&mut self, reason: &str) {
         // Stop at once: the arm's rest pose becomes where the probe is, so it neither
         // continues nor presses; the force cap still backs off if it is ever breached.
@@ -1075,6 +1025,7 @@ impl Controller {
         self.set_phase(Phase::EStop);
     }
 
+    /// Brakes the command to a stop and holds there.
     fn stop_and_hold(&mut self) {
         // Hold where the commanded pose can stop: braking at the mode's acceleration limit
         // from its current velocity, straight ahead on the path it was following (and
@@ -1090,6 +1041,8 @@ impl Controller {
         self.set_phase(Phase::Holding);
     }
 
+    /// Lifts along the probe axis back to the entry pose (or by `retract_distance_m` without
+    /// one); then `Fault` if `then_fault`, else `Holding`.
     fn begin_retract(&mut self, then_fault: bool) {
         self.force_loop = None;
         if self.entry.is_none() || self.running.is_none() && !self.in_contact {
@@ -1109,17 +1062,27 @@ impl Controller {
         self.set_phase(Phase::Retracting { then_fault });
     }
 
-    fn back_off(&mut self, now_s: f64, code: FaultCode, detail: String) {
+    /// Backs off for `breach` (a limit that stays broken tick after tick, like the force
+    /// cap), at most once per 50 ms.
+    fn back_off(&mut self, now_s: f64, breach: Breach) {
         // Once per 50 ms at most: each back-off already lifts by `back_off_m`.
         if now_s - self.last_back_off_s < 0.05 {
             return;
         }
         self.last_back_off_s = now_s;
-        self.breach(code, detail, Reaction::BackOff);
+        self.breach(Breach {
+            reaction: Reaction::BackOff,
+            ..breach
+        });
     }
 
     /// Applies a reaction within this tick and reports the fault.
-    fn breach(&mut self, code: FaultCode, detail: String, reaction: Reaction) {
+    fn breach(&mut self, breach: Breach) {
+        let Breach {
+            code,
+            detail,
+            reaction,
+        } = breach;
         let already_faulted = matches!(
             self.phase,
             Phase::Fault | Phase::Retracting { then_fault: true }
@@ -1171,7 +1134,7 @@ impl Controller {
                         back = here;
                         back.translation.vector += lift * self.config.back_off_m;
                     }
-                    let back = clamp_to_box(&back, &self.config.limits);
+                    let back = guards::clamp_to_box(&back, &self.config.limits);
                     if let Some(shaper) = self.shaper.as_mut() {
                         shaper.jump_to(back);
                     }
@@ -1193,6 +1156,7 @@ impl Controller {
         }
     }
 
+    /// Drops the running plan, if any, and reports its end.
     fn end_plan(&mut self) {
         if let Some(running) = self.running.take() {
             self.events.push_back(ControllerEvent::PlanEnded {
@@ -1201,6 +1165,7 @@ impl Controller {
         }
     }
 
+    /// Enters `phase`, keeping a hold pose for the still phases, and reports a mode change.
     fn set_phase(&mut self, phase: Phase) {
         let before = self.phase.mode();
         self.phase = phase;
@@ -1218,35 +1183,4 @@ impl Controller {
             });
         }
     }
-}
-
-fn clamp_to_box(pose: &Isometry3<f64>, limits: &RobotLimits) -> Isometry3<f64> {
-    let mut clamped = *pose;
-    for i in 0..3 {
-        let lo = limits.workspace_min_m.get(i).copied().unwrap_or(0.0);
-        let hi = limits.workspace_max_m.get(i).copied().unwrap_or(0.0);
-        let v = clamped.translation.vector[i];
-        clamped.translation.vector[i] = v.clamp(lo, hi.max(lo));
-    }
-    clamped
-}
-
-/// Whether `point` lies in the cylinder of `radius_m` around the entry pose's probe axis,
-/// on the patient's side of the entry pose or just above it.
-pub fn in_corridor(entry: &Isometry3<f64>, point: &Point3<f64>, radius_m: f64) -> bool {
-    let axis = probe_axis(entry);
-    let offset = point.coords - entry.translation.vector;
-    let along_m = axis.dot(&offset);
-    let across_m = (offset - axis * along_m).norm();
-    across_m <= radius_m && along_m >= -radius_m
-}
-
-/// Whether every number of an arm sample is finite (a driver may report garbage).
-pub(crate) fn arm_sample_finite(arm: &super::driver::ArmSample) -> bool {
-    let pose = &arm.robot_base_from_probe_tip;
-    pose.translation.vector.iter().all(|v| v.is_finite())
-        && pose.rotation.coords.iter().all(|v| v.is_finite())
-        && arm.tip_velocity_m_per_s.iter().all(|v| v.is_finite())
-        && arm.joint_positions_rad.iter().all(|v| v.is_finite())
-        && arm.joint_velocities_rad_per_s.iter().all(|v| v.is_finite())
 }

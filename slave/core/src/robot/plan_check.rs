@@ -5,8 +5,8 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use teleecho_protocol::{Plan, PlanId};
 
-use super::controller::in_corridor;
 use super::driver::ArmSample;
+use super::guards::{arm_sample_finite, in_corridor};
 use super::kinematics::Arm;
 use super::limits::RobotLimits;
 use super::pose::{isometry_from_pose, pose_error, probe_axis};
@@ -242,7 +242,7 @@ pub fn check_plan(
             max_n: soft_cap_n,
         });
     }
-    if !super::controller::arm_sample_finite(now) {
+    if !arm_sample_finite(now) {
         return Err(PlanRefusal::Start {
             distance_mm: f64::NAN,
             angle_rad: f64::NAN,
