@@ -4,7 +4,7 @@
 //! The sonographer sees the patient's point cloud, the fitted torso mesh (transparent),
 //! the planned arc, the haptic cursor and the probe, and turns the view with the mouse.
 //! The renderer draws through `egui_glow::CallbackFn` because the egui painter measured
-//! too slow for 30k points on llvmpipe (issue 6: ~32 ms against ~22 ms per frame).
+//! too slow for 30k points on llvmpipe (~32 ms against ~22 ms per frame).
 //!
 //! # Requirements on the app
 //!
