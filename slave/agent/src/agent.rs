@@ -24,8 +24,6 @@ use crate::data_plane::{DataPlane, DataPlaneOptions, PublisherTask};
 use crate::robot_loop::{FromRobot, OUTBOX, RobotLoop, Telemetry, ToRobot};
 use crate::sim_cameras::sim_perception;
 
-/// Messages queued per connection before it counts as too slow and is closed.
-pub(crate) const WRITER_QUEUE_LEN: usize = 256;
 /// Inputs queued from all connections to the core task.
 const CORE_QUEUE: usize = 1024;
 /// How often the arm's state goes out on the control link.

@@ -12,7 +12,8 @@ use teleecho_slave_core::{PeerIdentity, SessionId};
 use tokio::sync::mpsc;
 use tracing::{debug, warn};
 
-use crate::agent::WRITER_QUEUE_LEN;
+/// Messages queued per connection before it counts as too slow and is closed.
+const WRITER_QUEUE_LEN: usize = 256;
 
 /// What connection tasks tell the core task.
 pub(crate) enum CoreInput {
