@@ -13,7 +13,7 @@ use tokio::sync::mpsc;
 use tracing::{debug, warn};
 
 /// Messages queued per connection before it counts as too slow and is closed.
-pub(crate) const WRITER_QUEUE_LEN: usize = 256;
+const WRITER_QUEUE_LEN: usize = 256;
 
 /// What connection tasks tell the core task.
 pub(crate) enum CoreInput {
