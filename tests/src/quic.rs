@@ -13,7 +13,7 @@ use teleecho_link::{
 use teleecho_master_core::MasterConfig;
 use teleecho_protocol::{Hello, HelloAck, Message, PROTOCOL_VERSION, Role};
 use teleecho_slave_agent::{Agent, AgentHandle, AgentOptions};
-use teleecho_slave_core::SlaveConfig;
+use teleecho_slave_core::{Hardware, SlaveConfig};
 
 /// The ambulance name the test fleet uses.
 pub const AMBULANCE: &str = "ambulance-test";
@@ -29,8 +29,14 @@ pub struct TestFleet {
 }
 
 impl TestFleet {
-    /// A fresh CA and an agent on 127.0.0.1 with `config`.
+    /// A fresh CA and an agent on 127.0.0.1 with `config`, over the default simulated
+    /// ambulance.
     pub async fn start(config: SlaveConfig) -> TestFleet {
+        TestFleet::start_with(config, crate::sim_hardware()).await
+    }
+
+    /// A fresh CA and an agent on 127.0.0.1 with `config`, driving `hardware`.
+    pub async fn start_with(config: SlaveConfig, hardware: Hardware) -> TestFleet {
         let ca = CertificateAuthority::generate("test", 1).expect("CA");
         let ambulance = issue(&ca, Role::Ambulance, AMBULANCE);
         let agent = Agent::spawn(
@@ -47,7 +53,7 @@ impl TestFleet {
                 data_plane: None,
                 cloud: None,
             },
-            crate::sim_hardware(),
+            hardware,
         )
         .await
         .expect("agent starts");
