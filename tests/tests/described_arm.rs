@@ -57,8 +57,11 @@ fn landing_at_xiphoid(model: &RobotModel, state: &RobotState) -> PlanRequest {
     let body = synthesize(&BodyParams::default()).unwrap();
     let landmarks = Landmarks::from_mesh(&body).unwrap();
     let robot_base_from_bed = model.bed_from_robot_base.inverse();
-    let in_robot_base: Vec<Point3<f64>> =
-        body.vertices_m.iter().map(|v| robot_base_from_bed * v).collect();
+    let in_robot_base: Vec<Point3<f64>> = body
+        .vertices_m
+        .iter()
+        .map(|v| robot_base_from_bed * v)
+        .collect();
     PlanRequest {
         goal: TargetGoal {
             name: "xiphoid".into(),

@@ -387,14 +387,6 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
     TcpListener::bind(zenoh_listen.trim_start_matches("tcp/")).expect("the zenoh port is free");
 }
 
-/// A UDP port nothing listens on right now.
-fn free_udp_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .expect("bind")
-        .port()
-}
-
 struct KillOnDrop(std::process::Child);
 
 impl Drop for KillOnDrop {
@@ -420,7 +412,7 @@ fn the_operator_connects_to_a_remote_ambulance_by_address_and_certificates_and_l
     );
     let slave = bin.with_file_name("teleecho-slave");
     assert!(slave.exists(), "build with `cargo test --workspace`");
-    let listen = format!("127.0.0.1:{}", free_udp_port());
+    let listen = format!("127.0.0.1:{}", free_port());
     let zenoh = format!("tcp/127.0.0.1:{}", free_port());
     let _ambulance = KillOnDrop(
         std::process::Command::new(slave)

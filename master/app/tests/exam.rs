@@ -8,20 +8,12 @@
     reason = "tests fail by panicking"
 )]
 
-use std::net::TcpListener;
 use std::process::{Command, Stdio};
 use std::time::Duration;
+use teleecho_testkit::free_port;
 
 /// The whole exam must finish within this (a debug build on two cores takes about a minute).
 const DEADLINE: Duration = Duration::from_secs(600);
-
-/// A TCP port nothing listens on right now.
-fn free_tcp_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .expect("bind")
-        .port()
-}
 
 /// Faults that say the machine stalled, not that the exam went wrong: the robot loop
 /// missed its 1 ms deadlines (`ControllerOverrun`) or the console's heartbeats went
@@ -43,10 +35,7 @@ fn the_fast_exam_fits_plans_clear_lands_and_reports() {
             "fast",
             "--no-breathing",
         ])
-        .args([
-            "--zenoh-listen",
-            &format!("tcp/127.0.0.1:{}", free_tcp_port()),
-        ])
+        .args(["--zenoh-listen", &format!("tcp/127.0.0.1:{}", free_port())])
         .arg("--report")
         .arg(&report_path)
         .arg("--export-model")
