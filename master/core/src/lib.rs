@@ -7,6 +7,7 @@
 mod config;
 mod event;
 pub mod fit;
+pub mod flow;
 pub mod plan;
 mod session;
 pub mod shape;

@@ -261,9 +261,16 @@ impl MasterSession {
     /// Proposes a plan: sends it to the ambulance, which checks it against its envelope and
     /// holds it. Nothing moves. Returns the hash the operator's approval will name.
     pub fn propose(&mut self, plan: Plan) -> Result<PlanHash, SessionError> {
+        self.propose_with_seq(plan).map(|(_, hash)| hash)
+    }
+
+    /// [`MasterSession::propose`], also returning the proposal's command sequence number,
+    /// which the ambulance's Ack (held) or Nack (refused, with its reason) names: with it a
+    /// caller tells the answer to this proposal from the answer to an earlier one.
+    pub fn propose_with_seq(&mut self, plan: Plan) -> Result<(u64, PlanHash), SessionError> {
         let hash = PlanHash::of(&plan).map_err(EncodeError::Serialize)?;
         let plan_id = plan.plan_id;
-        self.command(CommandBody::Plan(plan.clone()))?;
+        let seq = self.command(CommandBody::Plan(plan.clone()))?;
         self.pending.insert(
             plan_id,
             PendingPlan {
@@ -272,7 +279,7 @@ impl MasterSession {
                 held: false,
             },
         );
-        Ok(hash)
+        Ok((seq, hash))
     }
 
     /// The operator approves a held plan. This is the only way an Approval is sent: it names
