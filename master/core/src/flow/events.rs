@@ -120,7 +120,9 @@ impl ExamFlow {
                 None if *contact => self.retract_automatically(now, session),
                 None => {
                     let limit_s = self.config.motion_timeout.map_or(0.0, seconds);
-                    self.track.failure = Some(format!("no contact within {limit_s:.0} s"));
+                    self.track
+                        .failure
+                        .get_or_insert_with(|| format!("no contact within {limit_s:.0} s"));
                     self.stop_after_deadline(now, session);
                 }
             },
@@ -253,6 +255,7 @@ impl ExamFlow {
                 } else {
                     self.track.stop = Some(super::machine::Stop {
                         acked: true,
+                        deadline: Self::after(now, self.config.motion_timeout),
                         ..stop
                     });
                 }

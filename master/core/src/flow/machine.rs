@@ -72,13 +72,22 @@ pub(super) struct Track {
 /// → accepted → followed (moving, approaching, contact) → retracted → one outcome per
 /// target. The console's window, the headless exam and the tests drive this one machine.
 ///
-/// It composes with [`MasterSession`] rather than owning it: every method that acts takes
-/// the session, so an Approval is still sent only by [`MasterSession::approve`], reached
-/// only from [`ExamFlow::approve`], which only an operator's act (or the autopilot,
-/// recorded as such) calls. Planning takes seconds of CPU and stays outside: the flow
-/// asks for a plan ([`FlowOutput::PlanRequested`]) and is told the result
-/// ([`ExamFlow::planned`]); a result that comes back after an abort, an emergency stop, a
-/// re-fit or a new session no longer matches the plan in progress and is dropped.
+/// It composes with [`MasterSession`] rather than owning it: every shell already owns its
+/// session (the window's backend, the headless console, the tests' simulated link) and
+/// sends commands outside the exam through it (releasing an e-stop). Every method that
+/// acts takes the session, so an Approval is still sent only by [`MasterSession::approve`],
+/// reached only from [`ExamFlow::approve`], which only an operator's act (or the
+/// autopilot, recorded as such) calls.
+///
+/// Planning takes seconds of CPU and stays outside: the flow asks for a plan
+/// ([`FlowOutput::PlanRequested`]) and is told the result ([`ExamFlow::planned`]). Plan
+/// ids are the flow's own, one per goal chosen, so an id is also its generation: a result
+/// is current only while the flow still plans that id, and one that comes back after an
+/// abort, an emergency stop, a re-fit or a new session is dropped.
+///
+/// A target's end is decided with the arm at rest, from the ambulance's statuses (never
+/// from the console's guess of the motion): contact and no fault is reached, a fault or a
+/// lost link is a failure, the operator's stop an abort.
 ///
 /// Drive it like quinn-proto: pass every [`crate::MasterEvent`] to
 /// [`ExamFlow::handle_event`], call [`ExamFlow::handle_timeout`] at

@@ -109,20 +109,16 @@ impl ExamFlow {
             acked: false,
             deadline: Some(now + self.config.answer_timeout),
         });
-        if let Stage::Running {
-            stopping, plan_id, ..
-        } = &mut self.stage
-        {
+        if let Stage::Running { stopping, .. } = &mut self.stage {
             *stopping = Some(kind);
-            if let StopKind::Retract { automatic } = kind {
-                let plan_id = *plan_id;
-                self.outputs
-                    .push_back(FlowOutput::RetractRequested { plan_id, automatic });
-            }
+        }
+        if let (StopKind::Retract { automatic }, Some(plan_id)) = (kind, self.stage.plan_id()) {
+            self.outputs
+                .push_back(FlowOutput::RetractRequested { plan_id, automatic });
         }
     }
 
-    /// The flow's own retraction ([`FlowConfig::hold_contact`]); a refusal to send ends
+    /// The flow's own retraction ([`crate::flow::FlowConfig::hold_contact`]); a refusal to send ends
     /// the plan as failed (the session is gone).
     pub(super) fn retract_automatically(&mut self, now: Instant, session: &mut MasterSession) {
         match session.command(CommandBody::ModeRequest(ModeRequest {
