@@ -23,6 +23,10 @@ pub struct FlowConfig {
     /// ambulance: the autopilot stands in for the operator in demos and tests, and a
     /// clinical session has a person approve every plan.
     pub allow_autopilot: bool,
+    /// Whether a goal needs the operator's approval of the registration (the fit the
+    /// targets come from). `false` only where plans come from the simulated ambulance's
+    /// own patient rather than from a fit (the loopback demo exam).
+    pub require_registration: bool,
 }
 
 impl FlowConfig {
@@ -50,13 +54,15 @@ impl FlowConfig {
 
 impl Default for FlowConfig {
     /// Contact held 3 s, answers within 5 s, landings and retractions within 40 s (what
-    /// the headless exam waited for before the flow), no autopilot.
+    /// the headless exam waited for before the flow), no autopilot, a registration
+    /// required.
     fn default() -> Self {
         FlowConfig {
             hold_contact: Some(Duration::from_secs(3)),
             answer_timeout: Duration::from_secs(5),
             motion_timeout: Some(Duration::from_secs(40)),
             allow_autopilot: false,
+            require_registration: true,
         }
     }
 }

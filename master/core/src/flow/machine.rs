@@ -195,8 +195,9 @@ impl ExamFlow {
 
     /// The operator chose a goal: the flow asks for its plan ([`FlowOutput::PlanRequested`])
     /// and returns the plan's id and starting state. Refused without a session, while the
-    /// ambulance is silent or e-stopped, without an approved registration, while another
-    /// target is in progress, or before the arm's state has arrived.
+    /// ambulance is silent or e-stopped, without an approved registration (unless
+    /// [`FlowConfig::require_registration`] is off), while another target is in progress,
+    /// or before the arm's state has arrived.
     pub fn choose(
         &mut self,
         target: &str,
@@ -212,6 +213,7 @@ impl ExamFlow {
             return Err(FlowError::EStopLatched);
         }
         match self.registration {
+            _ if !self.config.require_registration => {}
             Registration::Approved => {}
             Registration::Untrusted => return Err(FlowError::FitNotTrustworthy),
             Registration::None | Registration::Trusted => return Err(FlowError::FitNotApproved),

@@ -114,3 +114,19 @@ fn a_plan_carrying_another_id_is_not_proposed() {
     assert!(matches!(bench.outcome().outcome, Outcome::Failed(_)));
     assert!(bench.commands().is_empty());
 }
+
+#[test]
+fn without_a_required_registration_only_the_session_and_the_arms_state_are_needed() {
+    let config = FlowConfig {
+        require_registration: false,
+        ..FlowConfig::unattended(std::time::Duration::from_secs(1))
+    };
+    let mut bench = Bench::connected(config);
+    assert_eq!(
+        bench.flow.choose("xiphoid", &bench.session),
+        Err(FlowError::NoRobotState)
+    );
+    bench.receive(Message::RobotState(robot_state(RobotMode::Idle)));
+    bench.choose("xiphoid");
+    assert!(!bench.flow.fit_approved(), "nothing was registered");
+}
