@@ -321,7 +321,8 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
     send(&h, Command::PlanTarget(TARGET.into()));
     send(&h, Command::Abort);
     wait_until(&mut h, "the plan dropped", Duration::from_secs(30), |v| {
-        logged(v, "fast_subxiphoid: the plan being made is dropped")
+        logged(v, "to fast_subxiphoid: aborted: aborted by the operator")
+            && target_status(v, TARGET) == Some(TargetStatus::Open)
     });
     settle(&mut h);
     assert!(h.state().view().plan.is_none());
@@ -370,13 +371,13 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
         },
     );
 
-    // The emergency stop latches on the ambulance and voids the plan it held: the plan
-    // leaves the screen, so nobody can approve it.
+    // The emergency stop latches on the ambulance and voids the plan held: the plan leaves
+    // the screen, so nobody can approve it.
     click(&mut h, ESTOP);
     wait_until(&mut h, "the latched e-stop", Duration::from_secs(10), |v| {
         v.robot.estop_latched
             && v.plan.is_none()
-            && logged(v, "to picked point voided by the ambulance")
+            && logged(v, "to picked point: aborted: emergency stop")
     });
     click(&mut h, "Clear e-stop");
     wait_until(&mut h, "the e-stop cleared", Duration::from_secs(10), |v| {

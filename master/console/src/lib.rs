@@ -10,11 +10,11 @@ pub mod console;
 pub mod exam;
 pub mod gui;
 pub mod headless;
-pub mod landing;
 pub mod local;
 pub mod model_cmd;
 pub mod planning;
 mod reach;
 pub mod stream;
+pub mod unattended;
 
 pub use console::{Console, ConsoleError, ConsoleOptions};

@@ -1,37 +1,35 @@
-//! The headless loopback exam (issue 5's main job until the GUI lands): a simulated
-//! ambulance in this process streams its point cloud; the console fits the torso model to
-//! it, follows it with the tracker, and for every target of the chosen protocol computes
-//! the landing pose on the live surface, plans a clear circular arc to it, proposes the
-//! plan, approves it automatically (headless only, and recorded as such), follows the
-//! landing and the contact, retracts, and goes on. The report (`report.rs`) compares each
+//! The headless exam: an ambulance (the loopback's simulated one) streams its point
+//! cloud; the console fits the torso model to it, follows it with the tracker, and for
+//! every target of the chosen protocol computes the landing pose on the live surface,
+//! plans a clear circular arc to it and runs it through the exam flow: proposed, held by
+//! the ambulance, approved by the autopilot (an operator stand-in, recorded as such),
+//! followed to contact, held, retracted. The report (`report.rs`) compares each
 //! landing with the local ambulance's ground truth when it has one
 //! ([`crate::local::GroundTruth`]).
 
 pub mod report;
+mod visit;
 
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
 use teleecho_body::BodyMesh;
+use teleecho_geometry::stats::quantile;
 use teleecho_link::clock;
-use teleecho_master_core::MasterEvent;
 use teleecho_master_core::fit::{Fit, FitOptions, Tracker};
-use teleecho_master_core::plan::{
-    ObstacleSet, PlannerConfig, TargetGoal, isometry_from_pose, min_plan_clearance_m,
-};
+use teleecho_master_core::flow::{Approver, ExamFlow, FlowConfig};
+use teleecho_master_core::plan::ObstacleSet;
 use teleecho_master_core::shape::{ModelLandmark, Protocol, TorsoModel};
-use teleecho_protocol::{PlanId, RobotState};
 use teleecho_robot_model::RobotModel;
 
 use crate::Console;
-use crate::landing::{follow_landing, propose_and_approve};
 use crate::local::{GroundTruth, LocalSession};
 use crate::stream::{CloudSubscriber, ReceivedCloud};
-use report::{ExamReport, FitReport, Outcome, StreamSummary, TargetReport};
-use teleecho_geometry::stats::quantile;
+use crate::unattended;
+use report::{ExamReport, FitReport, Outcome, StreamSummary};
 
 /// Frames the tracker follows before the first plan, so the fit has settled.
 const SETTLE_FRAMES: usize = 15;
@@ -65,6 +63,10 @@ pub async fn run(
 ) -> anyhow::Result<ExamReport> {
     let Prepared { truth, mut tracker } = prepared;
     let shape = Arc::clone(tracker.model());
+    // The autopilot stands in for the operator: it approves the registration once the
+    // fit has settled and is trustworthy, and every plan the ambulance holds.
+    let mut flow = ExamFlow::new(FlowConfig::unattended(options.hold));
+    let approver = Approver::Autopilot(options.operator.clone());
     let mut timings_ms = Vec::new();
     let mut acquire_ms = None;
     let mut record = |ms: f64| {
@@ -78,10 +80,11 @@ pub async fn run(
     let mut latest = None;
     let mut fit = None;
     for _ in 0..SETTLE_FRAMES {
-        let frame = next_frame(console, subscriber).await?;
-        let (next, fitted, ms) = track(console, tracker, &frame).await?;
+        let frame = next_frame(console, &mut flow, subscriber).await?;
+        let (next, fitted, ms) = track(console, &mut flow, tracker, &frame).await?;
         tracker = next;
         record(ms);
+        flow.fit_updated(&fitted.quality);
         fit = Some(fitted);
         latest = Some(frame);
     }
@@ -108,29 +111,29 @@ pub async fn run(
         bail!("the model has no {} targets", options.protocol.as_str());
     }
     let mut reports = Vec::new();
-    for (index, landmark) in targets.iter().enumerate() {
+    for landmark in targets {
         for _ in 0..FRAMES_PER_TARGET {
-            let next = next_frame(console, subscriber).await?;
-            let (again, fitted, ms) = track(console, tracker, &next).await?;
+            let next = next_frame(console, &mut flow, subscriber).await?;
+            let (again, fitted, ms) = track(console, &mut flow, tracker, &next).await?;
             tracker = again;
             record(ms);
+            flow.fit_updated(&fitted.quality);
             fit = fitted;
             frame = next;
         }
-        let plan_id = PlanId(index as u64 + 1);
-        let report = visit(
-            console,
+        if !flow.fit_approved()
+            && let Err(e) = flow.approve_fit(&approver)
+        {
+            writeln!(out, "the registration is not approved: {e}")?;
+        }
+        let scene = visit::Scene {
             robot,
             model,
-            &fit,
-            &frame,
-            landmark,
-            plan_id,
-            truth.as_deref(),
-            options,
-            out,
-        )
-        .await?;
+            fit: &fit,
+            frame: &frame,
+            truth: truth.as_deref(),
+        };
+        let report = visit::visit(console, &mut flow, &scene, landmark, options, out).await?;
         reports.push(report);
     }
 
@@ -209,12 +212,14 @@ impl Prepared {
 /// the tracker comes back with the fit and the update's time in milliseconds.
 async fn track(
     console: &mut Console,
+    flow: &mut ExamFlow,
     mut tracker: Tracker,
     frame: &ReceivedCloud,
 ) -> anyhow::Result<(Tracker, Fit, f64)> {
     let points_m = frame.cloud.points_m.clone();
-    let (tracker, fit, ms) = drive(
+    let (tracker, fit, ms) = unattended::drive(
         console,
+        flow,
         tokio::task::spawn_blocking(move || {
             let t = clock::now();
             let fit = tracker.update(&points_m).cloned();
@@ -226,186 +231,15 @@ async fn track(
     Ok((tracker, fit?, ms))
 }
 
-/// Plans, approves and follows one target.
-#[allow(clippy::too_many_arguments)]
-async fn visit(
-    console: &mut Console,
-    robot: &RobotModel,
-    model: &TorsoModel,
-    fit: &Fit,
-    frame: &ReceivedCloud,
-    landmark: &ModelLandmark,
-    plan_id: PlanId,
-    truth: Option<&dyn GroundTruth>,
-    options: &ExamOptions,
-    out: &mut impl std::io::Write,
-) -> anyhow::Result<TargetReport> {
-    let mut report = TargetReport {
-        name: landmark.name.clone(),
-        reached: false,
-        position_error_mm: None,
-        across_error_mm: None,
-        depth_error_mm: None,
-        axis_error_deg: None,
-        max_force_n: None,
-        median_force_n: None,
-        plan_clearance_mm: None,
-        true_clearance_mm: None,
-        plan_hash: None,
-        hidden_patch_points: None,
-        problem: None,
-        outcome: Outcome::Refused,
-    };
-    let shape = &model.model;
-    let fitted = fit.shape_in_robot_base(shape)?;
-    let goal = match TargetGoal::landmark(fit, model, landmark) {
-        Ok(goal) => goal,
-        Err(refusal) => {
-            writeln!(out, "{}: no goal on the fit: {refusal}", landmark.name)?;
-            report.problem = Some(format!("no goal on the fit: {refusal}"));
-            return Ok(report);
-        }
-    };
-    let state = robot_state(console).await?;
-    let request = crate::planning::PlanRequest {
-        goal,
-        plan_id,
-        label: format!("{} {}", options.protocol.as_str(), landmark.name),
-        state,
-        cloud_m: frame.cloud.points_m.clone(),
-        fitted_m: fitted,
-        triangles: shape.triangles.clone(),
-        arm: robot.arm,
-    };
-    let config = PlannerConfig::default();
-    // Planning takes up to a second: off the async task, with the session driven meanwhile.
-    let planned = drive(console, tokio::task::spawn_blocking(move || request.run()))
-        .await??
-        .map(|planned| planned.landing);
-    let planned = match planned {
-        Ok(planned) => planned,
-        Err(refusal) => {
-            writeln!(out, "{}: plan refused: {refusal}", landmark.name)?;
-            report.problem = Some(format!("plan refused: {refusal}"));
-            return Ok(report);
-        }
-    };
-    let goal = isometry_from_pose(&planned.plan.robot_base_from_goal);
-    report.plan_clearance_mm = Some(planned.summary.min_clearance_m * 1e3);
-    report.plan_hash = Some(planned.summary.hash.to_string());
-    let hidden = planned.landing.hidden_points;
-    report.hidden_patch_points = Some(hidden);
-    if hidden > 0 {
-        writeln!(
-            out,
-            "{}: {hidden} of the landing patch's 9 points hidden from the cameras, taken from the fitted surface",
-            landmark.name
-        )?;
-    }
-    if let Some(truth) = truth {
-        if let Some((point, outward_true)) = truth.landmark(landmark) {
-            let error_m = goal.translation.vector - point.coords;
-            let depth_m = error_m.dot(&outward_true);
-            report.position_error_mm = Some(error_m.norm() * 1e3);
-            report.depth_error_mm = Some(depth_m * 1e3);
-            report.across_error_mm = Some((error_m - outward_true * depth_m).norm() * 1e3);
-            let axis = goal.rotation * Vector3::z();
-            report.axis_error_deg = Some(axis.angle(&-outward_true).to_degrees());
-        }
-        let (meshes, plan, probe) = (
-            truth.meshes().to_vec(),
-            planned.plan.clone(),
-            config.probe.clone(),
-        );
-        let clearance = move || {
-            meshes
-                .iter()
-                .map(|mesh| {
-                    let surface = ObstacleSet::from_mesh(&mesh.vertices_m, &mesh.triangles);
-                    min_plan_clearance_m(&plan, &surface, &probe, 0.005, 0.1)
-                })
-                .reduce(f64::min)
-        };
-        report.true_clearance_mm = drive(console, tokio::task::spawn_blocking(clearance))
-            .await??
-            .map(|m| m * 1e3);
-    }
-    writeln!(
-        out,
-        "{}: plan {} ({} waypoints, {:.2} s, clearance {:.1} mm)",
-        landmark.name,
-        plan_id,
-        planned.summary.waypoints,
-        planned.summary.duration_s,
-        planned.summary.min_clearance_m * 1e3
-    )?;
-    report.outcome = Outcome::Failed;
-    if let Err(reason) = propose_and_approve(console, planned.plan, &options.operator, out).await? {
-        writeln!(out, "{}: {reason}", landmark.name)?;
-        report.problem = Some(reason);
-        return Ok(report);
-    }
-    report.outcome = Outcome::Failed;
-    let outcome = follow_landing(console, options.hold, out).await?;
-    report.reached = outcome.contact && outcome.fault.is_none();
-    if report.reached {
-        report.outcome = Outcome::Reached;
-    }
-    report.max_force_n = outcome.forces_n.iter().copied().reduce(f64::max);
-    report.median_force_n = quantile(&outcome.forces_n, 0.5);
-    if let Some(fault) = outcome.fault {
-        writeln!(
-            out,
-            "{}: stopped by the ambulance ({:?}): {}",
-            landmark.name, fault.code, fault.detail
-        )?;
-        report.problem = Some(format!("{:?}: {}", fault.code, fault.detail));
-    }
-    Ok(report)
-}
-
 /// The newest cloud frame, or an error after [`FRAME_TIMEOUT`].
 async fn next_frame(
     console: &mut Console,
+    flow: &mut ExamFlow,
     subscriber: &mut CloudSubscriber,
 ) -> anyhow::Result<ReceivedCloud> {
-    drive(console, subscriber.next(FRAME_TIMEOUT))
+    unattended::drive(console, flow, subscriber.next(FRAME_TIMEOUT))
         .await??
         .with_context(|| format!("no point-cloud frame within {FRAME_TIMEOUT:?}"))
-}
-
-/// Awaits `work` while driving the control session (heartbeats, timeouts), so waiting
-/// for the stream or a plan never looks like a lost console to the ambulance. Session
-/// events that arrive meanwhile are not needed here: faults are logged, the rest dropped.
-async fn drive<T>(
-    console: &mut Console,
-    work: impl std::future::Future<Output = T>,
-) -> anyhow::Result<T> {
-    tokio::pin!(work);
-    loop {
-        tokio::select! {
-            done = &mut work => return Ok(done),
-            event = console.next_event() => {
-                if let MasterEvent::Fault(fault) = event? {
-                    tracing::warn!(?fault, "the ambulance reported a fault");
-                }
-            }
-        }
-    }
-}
-
-/// The arm's latest state.
-async fn robot_state(console: &mut Console) -> anyhow::Result<RobotState> {
-    Ok(console
-        .wait_for(
-            "the arm's state",
-            Duration::from_secs(5),
-            |event| match event {
-                MasterEvent::RobotState(state) => Some(state),
-                _ => None,
-            },
-        )
-        .await?)
 }
 
 /// RMS distance from the fitted model's front (upward-facing) vertices to the true skin

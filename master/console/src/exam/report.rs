@@ -62,6 +62,28 @@ pub struct TargetReport {
     pub outcome: Outcome,
 }
 
+impl TargetReport {
+    /// The report of a target nothing was done for yet: refused, no figures.
+    pub fn refused(name: &str) -> TargetReport {
+        TargetReport {
+            name: name.to_owned(),
+            reached: false,
+            position_error_mm: None,
+            across_error_mm: None,
+            depth_error_mm: None,
+            axis_error_deg: None,
+            max_force_n: None,
+            median_force_n: None,
+            plan_clearance_mm: None,
+            true_clearance_mm: None,
+            plan_hash: None,
+            hidden_patch_points: None,
+            problem: None,
+            outcome: Outcome::Refused,
+        }
+    }
+}
+
 /// How one target ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]

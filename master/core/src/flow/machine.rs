@@ -177,7 +177,7 @@ impl ExamFlow {
             Registration::Trusted | Registration::Approved => {
                 self.registration = Registration::Approved;
                 self.log(format!(
-                    "registration approved by {approver}: targets and plans use this fit"
+                    "registration approved ({approver}): targets and plans use this fit"
                 ));
                 Ok(())
             }

@@ -39,7 +39,7 @@ fn no_plan_without_a_session_an_approved_fit_or_the_arms_state() {
     );
     bench.flow.approve_fit(&alice()).expect("trustworthy");
     bench.pump();
-    assert!(bench.logged("registration approved by alice"));
+    assert!(bench.logged("registration approved (alice)"));
     assert_eq!(
         bench.flow.choose("FAST RUQ", &bench.session),
         Err(FlowError::NoRobotState)
