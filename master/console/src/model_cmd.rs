@@ -52,7 +52,7 @@ pub struct ModelBuildArgs {
     #[arg(long, default_value_t = population::DEFAULT_LOCAL_RANGE)]
     pub local_range: f64,
     /// Keep the fewest modes explaining at least this share of the variance (the shipped
-    /// model's 0.98; seed 003 used 0.95).
+    /// model's 0.98; Zhang et al. used 0.95).
     #[arg(long, default_value_t = teleecho_master_core::shape::DEFAULT_VARIANCE_SHARE)]
     pub variance_share: f64,
     /// Train on the OBJ meshes in this directory instead (all in full correspondence:

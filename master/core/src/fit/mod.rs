@@ -1,4 +1,4 @@
-//! Fitting and tracking the statistical shape model to the live point cloud (seed 003
+//! Fitting and tracking the statistical shape model to the live point cloud (Zhang et al.
 //! section III.C, made fast).
 //!
 //! Inputs: a [`ShapeModel`](crate::shape::ShapeModel) (model frame: bed-like, z up, y to

@@ -2,7 +2,7 @@
 //! (principal component analysis: the normal is the covariance's least eigenvector).
 //!
 //! This is the ICP's normal, estimated per matched point and cached; the landing pose
-//! uses seed 000's patch method instead (a separate module), which averages sub-plane
+//! uses Ma et al.'s patch method instead (a separate module), which averages sub-plane
 //! normals over a larger square.
 
 use nalgebra::{Matrix3, Point3, Vector3};

@@ -1,4 +1,4 @@
-//! The shape update of seed 003 section III.C: normal-shooting correspondences on the
+//! The shape update of Zhang et al. section III.C: normal-shooting correspondences on the
 //! camera-visible front, Procrustes of the updated shape to the model, projection onto the
 //! modes, clamping.
 //!
@@ -27,7 +27,7 @@ pub struct ShapeOptions {
     pub max_shoot_m: f64,
     /// The prior's noise scale `σ` (metres): larger keeps the shape nearer the mean.
     pub prior_sigma_m: f64,
-    /// Parameters are clamped to `±limit_sd sqrt(b_i)` (seed 003: 3).
+    /// Parameters are clamped to `±limit_sd sqrt(b_i)` (Zhang et al.: 3).
     pub limit_sd: f64,
     /// Fewest targets a shape update needs (else the shape is left alone).
     pub min_targets: usize,

@@ -1,6 +1,7 @@
-//! The circular arc of seed 003 III.D: the unique circle through a start, a middle and an
-//! end point, traversed from the start through the middle to the end. Three collinear (or
-//! coincident) points have no circle; the path is then the straight polyline through them.
+//! The circular arc of Zhang et al. III.D: the unique circle through a start, a middle and
+//! an end point, traversed from the start through the middle to the end. Three collinear
+//! (or coincident) points have no circle; the path is then the straight polyline through
+//! them.
 
 use nalgebra::{Point3, Vector3};
 

@@ -1,4 +1,4 @@
-//! Landing poses (seed 000 II.B): the surface point under a target, the surface normal by
+//! Landing poses (Ma et al. II.B): the surface point under a target, the surface normal by
 //! the patch method, and the probe pose on the skin with an entry pose above it.
 //!
 //! The live cloud is unorganised (voxel means, robot base frame), so the paper's
@@ -300,7 +300,7 @@ pub struct PatchNormal {
     pub hidden_ring_points: usize,
 }
 
-/// The patch-method outward normal at surface point `p0` (seed 000 II.B, see the module
+/// The patch-method outward normal at surface point `p0` (Ma et al. II.B, see the module
 /// docs), starting from the guess `outward_guess`.
 pub fn patch_normal(
     cloud: &SurfaceCloud,

@@ -2,13 +2,13 @@
 //! frame (metres, radians), sans-IO.
 //!
 //! The pipeline for one target:
-//! 1. [`landing_pose`] (seed 000 II.B): the live-cloud surface point under the target, the
+//! 1. [`landing_pose`] (Ma et al. II.B): the live-cloud surface point under the target, the
 //!    patch-method normal, the probe rotation ([`ProbeOrientation`] relative to a
-//!    [`BodyFrame`]; cardiac priors from seed 002 in [`CardiacView`]) and the entry pose.
+//!    [`BodyFrame`]; cardiac priors from Hao et al. in [`CardiacView`]) and the entry pose.
 //! 2. [`ObstacleSet`]: the fitted model's triangles and the live cloud's points in a grid,
 //!    the clearance oracle for the probe as a body ([`ProbeBody`]).
-//! 3. [`plan_landing`] (seed 003 III.D): the circle through start, a middle point above the
-//!    torso and the end of the approach, the middle searched upward until the arc clears
+//! 3. [`plan_landing`] (Zhang et al. III.D): the circle through start, a middle point above
+//!    the torso and the end of the approach, the middle searched upward until the arc clears
 //!    by the margin within the arm's reach ([`ReachModel`], [`ReachShell`]); timed by
 //!    trapezoids ([`Trapezoid`]); a [`teleecho_protocol::Plan`] with its [`PlanSummary`]
 //!    (length, duration, least clearance, hash) for the operator, or a [`PlanRefusal`].

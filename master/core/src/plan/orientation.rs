@@ -1,6 +1,6 @@
 //! How the probe is turned at a landing point: its z axis along the inward surface normal
-//! (seed 000 eq. 2) and its in-plane rotation, either the protocol default (the transducer
-//! array across the body) or a cardiac-view prior from seed 002 (Tables 1-2), expressed
+//! (Ma et al. eq. 2) and its in-plane rotation, either the protocol default (the transducer
+//! array across the body) or a cardiac-view prior from Hao et al. (Tables 1-2), expressed
 //! relative to a body frame.
 //!
 //! **Body frame** (`body`): x towards the patient's left, y towards the head, z anterior
@@ -9,13 +9,13 @@
 //!
 //! **Reference probe frame** at a landing point with inward normal `n`: z = `n`, x = the
 //! body's x axis (patient's left) projected into the tangent plane, y = z × x (towards the
-//! feet on a supine patient). This is seed 002's initial probe posture (the probe's axes
+//! feet on a supine patient). This is Hao et al.'s initial probe posture (the probe's axes
 //! perpendicular to the body's lateral, anterior and inferior planes) placed on the skin.
 //!
-//! **Priors**: seed 002 records the final probe pose relative to that reference as Euler
+//! **Priors**: Hao et al. record the final probe pose relative to that reference as Euler
 //! angles in the order XYZ (roll about x, then pitch about the new y, then yaw about the
 //! new z; intrinsic). [`CardiacView::prior_mean`] holds Table 1's means and
-//! [`CardiacView::prior_sd`] its standard deviations. Mapping seed 002's reference planes
+//! [`CardiacView::prior_sd`] its standard deviations. Mapping Hao et al.'s reference planes
 //! onto these axes is this module's reading of the paper (its figures are not in the text).
 
 use nalgebra::{Isometry3, Rotation3, UnitQuaternion, Vector3};
@@ -56,8 +56,8 @@ impl BodyFrame {
     }
 }
 
-/// Euler angles of a probe pose relative to the reference probe frame, radians (seed 002's
-/// roll, pitch, yaw in XYZ order).
+/// Euler angles of a probe pose relative to the reference probe frame, radians (the roll,
+/// pitch and yaw of Hao et al., in XYZ order).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EulerPrior {
     /// About the reference x axis (the array direction), radians.
@@ -68,7 +68,7 @@ pub struct EulerPrior {
     pub yaw_rad: f64,
 }
 
-/// The cardiac windows seed 002 measured.
+/// The cardiac windows Hao et al. measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum CardiacView {
     /// Apical four-chamber.
@@ -80,7 +80,7 @@ pub enum CardiacView {
 }
 
 impl CardiacView {
-    /// Seed 002 Table 1 means (A4C −36.2/27.8/167.5°, PLAX 15.8/1.9/45.4°,
+    /// Hao et al. Table 1 means (A4C −36.2/27.8/167.5°, PLAX 15.8/1.9/45.4°,
     /// PSSA 8.4/−3.6/125.7°, roll/pitch/yaw).
     pub fn prior_mean(self) -> EulerPrior {
         let (r, p, y) = match self {
@@ -91,7 +91,7 @@ impl CardiacView {
         degrees(r, p, y)
     }
 
-    /// Seed 002 Table 1 standard deviations (A4C 4.8/5.7/9.4°, PLAX 6.2/4.9/12.1°,
+    /// Hao et al. Table 1 standard deviations (A4C 4.8/5.7/9.4°, PLAX 6.2/4.9/12.1°,
     /// PSSA 5.2/4.3/7.1°).
     pub fn prior_sd(self) -> EulerPrior {
         let (r, p, y) = match self {
@@ -121,7 +121,7 @@ pub enum ProbeOrientation {
         /// Extra rotation about the probe axis, radians.
         in_plane_rad: f64,
     },
-    /// A seed 002 prior relative to the reference probe frame. With `tilt` false only the
+    /// A Hao et al. prior relative to the reference probe frame. With `tilt` false only the
     /// yaw is applied (the axis stays on the normal, as the landing contract and the
     /// ambulance's goal check expect); with `tilt` true roll and pitch tilt the axis off
     /// the normal as the sonographers held it (the ambulance accepts up to 60 degrees).

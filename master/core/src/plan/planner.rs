@@ -1,7 +1,8 @@
-//! The circular-arc landing planner (seed 003 III.D): from the probe's current pose along
-//! the unique circle through a middle point above the torso to a point a little out along
-//! the landing normal, then straight in along the normal to the entry pose, slower. The
-//! ambulance then runs its own force-controlled approach from the entry pose to the skin.
+//! The circular-arc landing planner (Zhang et al. III.D): from the probe's current pose
+//! along the unique circle through a middle point above the torso to a point a little out
+//! along the landing normal, then straight in along the normal to the entry pose, slower.
+//! The ambulance then runs its own force-controlled approach from the entry pose to the
+//! skin.
 //!
 //! The middle point is searched upward (and along the way from start to entry) until the
 //! whole arc, checked densely with the probe as a body, clears the obstacles (fitted model

@@ -135,7 +135,7 @@ impl TargetGoal {
     }
 }
 
-/// The probe rotation at a landmark: a cardiac window's seed 002 prior (its yaw; the axis
+/// The probe rotation at a landmark: a cardiac window's Hao et al. prior (its yaw; the axis
 /// stays on the normal), else the protocol default across the body; turned by
 /// `extra_rad` about the axis.
 pub fn orientation_for(landmark: &ModelLandmark, extra_rad: f64) -> ProbeOrientation {

@@ -1,6 +1,6 @@
-//! Building a [`ShapeModel`] from training shapes in full correspondence (seed 003 section
-//! III.B): generalized Procrustes alignment (eq. 1-2), PCA of the aligned shapes (eq. 3),
-//! and the modes that explain a chosen share of the variance (eq. 4).
+//! Building a [`ShapeModel`] from training shapes in full correspondence (Zhang et al.
+//! section III.B): generalized Procrustes alignment (eq. 1-2), PCA of the aligned shapes
+//! (eq. 3), and the modes that explain a chosen share of the variance (eq. 4).
 //!
 //! PCA uses the Gram-matrix trick: with `k` shapes of `3n` coordinates (`k << 3n`), the
 //! eigenvectors of the `k x k` matrix `G = X^T X` of the centred shapes `X` give those of
@@ -14,7 +14,7 @@ use super::model::{ShapeError, ShapeModel};
 use super::procrustes::{ProcrustesError, ProcrustesOptions, generalized_procrustes};
 
 /// The share of the variance the shipped model's modes explain: 98 % (14 modes on the
-/// shipped population). Seed 003 keeps 95 % (`f_v`; 9 modes here). Chosen on ten
+/// shipped population). Zhang et al. keep 95 % (`f_v`; 9 modes here). Chosen on ten
 /// validation bodies kept apart from the ten the accuracy is reported on: the exam targets'
 /// mean error was 6.5 / 5.6 / 7.7 mm at 95 / 98 / 99 %, and 6.6 / 5.8 / 6.4 mm on the
 /// reported bodies (docs/benchmarks.md, "How many modes"). Fewer modes cannot represent
@@ -26,7 +26,7 @@ pub const DEFAULT_VARIANCE_SHARE: f64 = 0.98;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BuildOptions {
     /// Keep the fewest modes whose variances add up to at least this share of the total
-    /// (seed 003's `f_v`, 0.95 there), in `(0, 1]`.
+    /// (Zhang et al.'s `f_v`, 0.95 there), in `(0, 1]`.
     pub variance_share: f64,
     /// The Procrustes alignment's stopping rule.
     pub procrustes: ProcrustesOptions,
@@ -101,7 +101,7 @@ pub struct BuildReport {
     /// Modes kept for the variance share.
     pub modes_kept: usize,
     /// The share of the total variance each mode explains, `b_i / V_T`, for every mode
-    /// with non-zero variance (kept or not), decreasing: seed 003's Table I.
+    /// with non-zero variance (kept or not), decreasing: Zhang et al.'s Table I.
     pub explained_share_per_mode: Vec<f64>,
     /// Procrustes rounds.
     pub gpa_iterations: usize,

@@ -70,7 +70,7 @@ pub struct Provenance {
     pub gpa_iterations: usize,
     /// RMS distance of the aligned training points to the mean, metres.
     pub gpa_residual_rms_m: f64,
-    /// Share of the total variance each mode explains, kept or not (seed 003's Table I).
+    /// Each mode's share of the total variance, kept or not (Table I of Zhang et al.).
     pub explained_share_per_mode: Vec<f64>,
 }
 

@@ -56,16 +56,16 @@ impl Protocol {
 }
 
 /// A probe orientation prior: mean and standard deviation of the probe's roll, pitch and
-/// yaw when a sonographer obtains a view (seed 002 Table 1, 14 volunteers), radians.
+/// yaw when a sonographer obtains a view (Hao et al. Table 1, 14 volunteers), radians.
 ///
-/// Seed 002's convention: the angles are Euler angles in the order X, Y, Z (roll about the
-/// probe's x axis, then pitch about y, then yaw about z) of the probe's final pose relative
-/// to its *reference pose*, the pose with the probe's x, y and z axes perpendicular to the
-/// body planes seed 002 calls L, A and I (its Fig. 1b). TeleEcho reads the reference
-/// pose as: probe z along the inward normal (into the patient, bed −z on a supine body),
-/// x towards the patient's left (bed +x), y = z × x towards the feet (bed −y); so
-/// `reference_from_probe = Rx(roll) Ry(pitch) Rz(yaw)`. The seed does not define the
-/// planes further: treat the reading as an assumption (docs/shape-model.md).
+/// Hao et al.'s convention: the angles are Euler angles in the order X, Y, Z (roll about
+/// the probe's x axis, then pitch about y, then yaw about z) of the probe's final pose
+/// relative to its *reference pose*, the pose with the probe's x, y and z axes
+/// perpendicular to the body planes Hao et al. call L, A and I (their Fig. 1b). TeleEcho
+/// reads the reference pose as: probe z along the inward normal (into the patient, bed −z
+/// on a supine body), x towards the patient's left (bed +x), y = z × x towards the feet
+/// (bed −y); so `reference_from_probe = Rx(roll) Ry(pitch) Rz(yaw)`. The paper does not
+/// define the planes further: treat the reading as an assumption (docs/shape-model.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct OrientationPrior {
     /// Mean roll (about the probe's x axis), radians.
@@ -153,7 +153,7 @@ pub struct ModelLandmark {
     pub triangle_original: [u32; 3],
     /// Barycentric coordinates on that triangle (non-negative, summing to 1).
     pub barycentric: [f64; 3],
-    /// The probe orientation prior (cardiac windows, seed 002).
+    /// The probe orientation prior (cardiac windows, Hao et al.).
     pub orientation_prior: Option<OrientationPrior>,
 }
 

@@ -1,6 +1,6 @@
-//! The statistical torso shape model (seed 003 section III.B): building it from training
-//! shapes in correspondence (Procrustes alignment, PCA), its file format, the model that
-//! ships with the source, and the exam targets on it.
+//! The statistical torso shape model (Zhang et al. section III.B): building it from
+//! training shapes in correspondence (Procrustes alignment, PCA), its file format, the
+//! model that ships with the source, and the exam targets on it.
 //!
 //! - [`build_model`]: generalized Procrustes alignment ([`generalized_procrustes`]), PCA,
 //!   the modes for a variance share;

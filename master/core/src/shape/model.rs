@@ -1,4 +1,4 @@
-//! The statistical shape model of the torso (seed 003 section III.B): a mean shape, the
+//! The statistical shape model of the torso (Zhang et al. section III.B): a mean shape, the
 //! principal modes of variation of a training population in full point correspondence,
 //! and their variances. Synthesis is `y = x_mean + P l` (eq. 5), projection
 //! `l = P^T (y - x_mean)` (eq. 6), and a plausible shape keeps each `|l_i| <= c sqrt(b_i)`.
@@ -6,7 +6,7 @@
 //! Frame and units: the *model frame* is the frame the training shapes were aligned into
 //! (for the shipped model, the bed frame of an average body: z up from the bed, y towards
 //! the head, x to the patient's left), metres. Shape vectors interleave coordinates,
-//! `[x_1, y_1, z_1, x_2, ...]`: the same vector as seed 003's eq. 1 up to a fixed
+//! `[x_1, y_1, z_1, x_2, ...]`: the same vector as Zhang et al.'s eq. 1 up to a fixed
 //! permutation, which changes neither the PCA nor any distance.
 
 use nalgebra::{DMatrix, DVector, Point3};
@@ -105,7 +105,7 @@ impl ShapeModel {
         }
     }
 
-    /// `y = x_mean + P l` (seed 003 eq. 5), model frame.
+    /// `y = x_mean + P l` (Zhang et al. eq. 5), model frame.
     pub fn synthesize(&self, params: &[f64]) -> Result<Vec<Point3<f64>>, ShapeError> {
         if params.len() != self.n_modes() {
             return Err(ShapeError::ModeCount {
@@ -128,7 +128,7 @@ impl ShapeModel {
             .collect())
     }
 
-    /// `l = P^T (y - x_mean)` (seed 003 eq. 6) for a shape already in the model frame.
+    /// `l = P^T (y - x_mean)` (Zhang et al. eq. 6) for a shape already in the model frame.
     pub fn project(&self, shape_m: &[Point3<f64>]) -> Result<Vec<f64>, ShapeError> {
         if shape_m.len() != self.n_points() {
             return Err(ShapeError::PointCount {
@@ -146,7 +146,7 @@ impl ShapeModel {
         Ok(self.modes.tr_mul(&residual).iter().copied().collect())
     }
 
-    /// Clamps each parameter to `+/- limit_sd sqrt(b_i)` (seed 003 uses 3); returns how
+    /// Clamps each parameter to `+/- limit_sd sqrt(b_i)` (Zhang et al. use 3); returns how
     /// many were clamped.
     pub fn clamp(&self, params: &mut [f64], limit_sd: f64) -> usize {
         let mut clamped = 0;

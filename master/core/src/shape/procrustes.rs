@@ -1,13 +1,14 @@
-//! Generalized Procrustes alignment of shapes in full point correspondence (seed 003
+//! Generalized Procrustes alignment of shapes in full point correspondence (Zhang et al.
 //! section III.B, eq. 1-2): every shape is rigidly aligned to the current mean, the mean is
 //! recomputed, and this repeats until the mean stops moving.
 //!
 //! Rigid only (rotation and translation, no scaling): body size stays in the shapes, so it
-//! becomes a mode of variation, as seed 003's first mode ("global changing of body size").
-//! The mean is re-anchored after every update onto the *anchor*, the plain average of the
-//! shapes as given: GPA fixes shapes only up to one common rigid motion, and anchoring
-//! keeps the model frame the frame the training shapes came in (for the shipped model, the
-//! bed frame of the population: z up from the bed, y to the head, x to the patient's left).
+//! becomes a mode of variation, as Zhang et al.'s first mode ("global changing of body
+//! size"). The mean is re-anchored after every update onto the *anchor*, the plain average
+//! of the shapes as given: GPA fixes shapes only up to one common rigid motion, and
+//! anchoring keeps the model frame the frame the training shapes came in (for the shipped
+//! model, the bed frame of the population: z up from the bed, y to the head, x to the
+//! patient's left).
 
 use nalgebra::{Isometry3, Point3};
 use teleecho_geometry::{RigidFitError, fit_rigid_weighted};
@@ -71,7 +72,7 @@ pub struct Procrustes {
     /// `model_from_shape[i]` maps shape `i` as given into the model frame. Anything
     /// defined on a training body (its anatomical landmarks) maps with it.
     pub model_from_shape: Vec<Isometry3<f64>>,
-    /// The mean of the aligned shapes (seed 003 eq. 2), model frame.
+    /// The mean of the aligned shapes (Zhang et al. eq. 2), model frame.
     pub mean_m: Vec<Point3<f64>>,
     /// Align-to-mean rounds run.
     pub iterations: usize,

@@ -3,7 +3,7 @@
 //!
 //! Lengths scale with the body: `S` is the sternum length (notch to xiphoid), `A` the
 //! xiphoid-to-navel distance, `W` the chest half-width (mid-axillary lines at the xiphoid
-//! level). The BLUE points use Lichtenstein's hands (BLUE protocol, seed 000's reference
+//! level). The BLUE points use Lichtenstein's hands (BLUE protocol, Ma et al.'s reference
 //! [5]): two hands of the patient's size, the upper one's little finger along the clavicle
 //! and its fingertips at the midline, the lower one below it; a hand is taken as `0.5 S`
 //! broad and `1.1 S` long (8.5 cm and 19 cm on a 17 cm sternum). Model frame: y towards
@@ -55,12 +55,12 @@ const FLANK_MAX_DROP_M: f64 = 0.06;
 /// of the landing's 40 mm patch (28 mm from its centre) plus a few millimetres.
 const FLANK_PATCH_ROOM_M: f64 = 0.032;
 
-/// Seed 002 Table 1 (degrees): roll, pitch, yaw as (mean, sd).
+/// Hao et al. Table 1 (degrees): roll, pitch, yaw as (mean, sd).
 const A4C_DEG: [(f64, f64); 3] = [(-36.2, 4.8), (27.8, 5.7), (167.5, 9.4)];
 const PLAX_DEG: [(f64, f64); 3] = [(15.8, 6.2), (1.9, 4.9), (45.4, 12.1)];
 const PSAX_DEG: [(f64, f64); 3] = [(8.4, 5.2), (-3.6, 4.3), (125.7, 7.1)];
 
-/// The prior for a row of seed 002 Table 1.
+/// The prior for a row of Hao et al. Table 1.
 fn prior(deg: [(f64, f64); 3]) -> OrientationPrior {
     let r = f64::to_radians;
     OrientationPrior {

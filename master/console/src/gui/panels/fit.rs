@@ -1,5 +1,5 @@
 //! The fit panel: the torso model's residual, inliers, shape and trust flag, and the
-//! operator's approval of the registration (seed 003: the operator accepts the fitted
+//! operator's approval of the registration (Zhang et al.: the operator accepts the fitted
 //! model before anything is planned on it).
 
 use egui::Color32;
