@@ -132,7 +132,7 @@ fn placements() -> Vec<Placement> {
             }
         }
     }
-    // Below the brief's range: does a lower cart help the near flank?
+    // Lower than the heights above: does a lower cart help the near flank?
     for x in [0.55, 0.75] {
         for y in [0.0, 0.3] {
             for z in [-0.3, -0.2] {

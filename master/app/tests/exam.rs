@@ -1,6 +1,6 @@
 //! The headless loopback exam as scripts run it: `--loopback --headless --protocol ...
 //! --report FILE --export-model FILE`. One real run of the whole job: stream, fit, plan,
-//! auto-approve, land and hold, with the report checked against what the issue promises.
+//! auto-approve, land and hold, with the report checked against what README.md documents.
 #![allow(
     clippy::expect_used,
     clippy::unwrap_used,

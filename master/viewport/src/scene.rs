@@ -20,12 +20,13 @@ pub struct PointLayer {
     /// cloud only when it differs from the last one uploaded.
     pub version: u64,
     /// Point side in egui points (scaled by pixels per point), clamped to [1, 64]; bigger
-    /// points cost fill rate on llvmpipe (issue 6: 1 px 18.4 ms, 2 px 19.3, 4 px 22.4).
+    /// points cost fill rate on llvmpipe (30k points a frame: 1 px 18.4 ms, 2 px 19.3,
+    /// 4 px 22.4).
     pub size_px: f32,
 }
 
 impl Default for PointLayer {
-    /// An empty cloud with 2 px points, the size the spike measured.
+    /// An empty cloud with 2 px points, the size the frame times were measured with.
     fn default() -> Self {
         PointLayer {
             positions_m: Arc::default(),

@@ -1,4 +1,4 @@
-"""A Python console for the point-cloud stream (master/app/tests/zenoh_python.rs): the
+"""A Python console for the point-cloud stream (master/app/tests/cloud_stream.rs): the
 eclipse-zenoh client subscribes to teleecho/<fleet>/<ambulance>/cloud on an ambulance,
 takes one frame, decodes the payload with DracoPy and checks it against the frame's JSON
 metadata (the sample's attachment).

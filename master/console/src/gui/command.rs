@@ -1,7 +1,8 @@
 //! Operator commands. Every action the console's UI, an input device or the autopilot
 //! takes is one of these: pushed on a [`CommandQueue`] while a frame is drawn, drained
-//! once per frame into the backend, and logged there with who issued it (CONVENTIONS
-//! §7). The UI never touches the session or the robot itself.
+//! once per frame into the backend, and logged there with who issued it. The UI never
+//! touches the session or the robot itself, so every action is one value to test, log and
+//! audit.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -46,7 +47,7 @@ pub enum Command {
     },
     /// Close the session (and stop a loopback ambulance).
     Disconnect,
-    /// The operator has looked at the fitted torso and accepts it (seed 003's
+    /// The operator has looked at the fitted torso and accepts it (Zhang et al.'s
     /// registration approval): targets and plans may use it from now on.
     ApproveFit,
     /// Withdraw the fit's approval and fit afresh from the next frame.

@@ -240,7 +240,7 @@ pub const NECK_MARGIN_M: f64 = 0.05;
 /// far, slave/agent sim_cameras.rs).
 pub const GROIN_MARGIN_M: f64 = 0.09;
 
-/// The xiphoid's vertex (the crop's seed), see slave/sim/src/body/landmarks.rs.
+/// The xiphoid's vertex (the crop's seed), see body/src/landmarks.rs.
 const XIPHOID_VERTEX: usize = 1893;
 
 /// The crop (see [`CROP_RULE`]), computed on the synthesised average body.
