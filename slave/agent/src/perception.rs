@@ -1,4 +1,4 @@
-//! The ambulance's perception pipeline (seed 003 II.A-B, III.A), one frame at a time:
+//! The ambulance's perception pipeline (Zhang et al. II.A-B, III.A), one frame at a time:
 //! capture every camera, deproject into the robot base frame, crop to the region of
 //! interest, merge, voxel-downsample, Draco-encode, and describe the result in a
 //! [`FrameMeta`]. The sans-IO stages live in `teleecho_slave_core::perception`; this shell

@@ -341,7 +341,7 @@ impl SimRobot {
     /// The probe face is a line along its x axis, `probe_half_width_m` either side of the
     /// tip, pressing at both ends with half the tissue's stiffness each: a face tilted
     /// against the skin presses harder at one end, which the F/T sensor sees as torque
-    /// about the probe's y axis (seed 001's two-sided force sensing).
+    /// about the probe's y axis (Yang et al.'s two-sided force sensing).
     fn tissue_wrench(&self, dt_s: f64) -> (Vector3<f64>, Vector3<f64>) {
         let Some(skin) = &self.skin else {
             return (Vector3::zeros(), Vector3::zeros());

@@ -1,4 +1,4 @@
-//! Per-frame cloud stages (seed 003 II.B): deproject each camera's depth image into the
+//! Per-frame cloud stages (Zhang et al. II.B): deproject each camera's depth image into the
 //! robot base frame, keep what lies inside the region of interest, merge the cameras, and
 //! voxel-downsample.
 //!

@@ -1,6 +1,6 @@
-//! Finding the co-registration markers in one RGB-D frame (seed 003 III.A): threshold the
-//! colour image in HSV, keep the largest connected cluster per marker colour, and take the
-//! cluster's 3-D geometric centre from depth.
+//! Finding the co-registration markers in one RGB-D frame (Zhang et al. III.A): threshold
+//! the colour image in HSV, keep the largest connected cluster per marker colour, and take
+//! the cluster's 3-D geometric centre from depth.
 
 use nalgebra::{Point3, Vector3};
 

@@ -1,5 +1,5 @@
 //! Ambulance-side perception, sans-IO: RGB-D frames in, a registered, cropped, downsampled
-//! point cloud in the robot base frame out (seed 003 sections II.A-B, III.A).
+//! point cloud in the robot base frame out (Zhang et al. sections II.A-B, III.A).
 //!
 //! - [`camera`]: the driver trait a real Kinect or RealSense driver implements.
 //! - [`markers`] and [`registration`]: co-registration of each camera to the robot.

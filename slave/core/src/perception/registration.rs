@@ -1,7 +1,7 @@
-//! Camera-to-robot co-registration (seed 003 III.A): the markers' centres seen by a camera,
-//! paired with their positions in the robot base frame (measured once by touching each with
-//! the probe tip), give `robot_base_from_camera` by least squares (Kabsch / Umeyama without
-//! scale).
+//! Camera-to-robot co-registration (Zhang et al. III.A): the markers' centres seen by a
+//! camera, paired with their positions in the robot base frame (measured once by touching
+//! each with the probe tip), give `robot_base_from_camera` by least squares (Kabsch /
+//! Umeyama without scale).
 
 use nalgebra::{Isometry3, Point3};
 use teleecho_geometry::{RigidFitError, fit_rigid_weighted};

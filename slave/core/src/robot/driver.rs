@@ -3,8 +3,8 @@
 //!
 //! The loop reads one [`RobotReading`] at the start of every tick and sends one
 //! [`CartesianCommand`] at its end. The arm is expected to run Cartesian impedance control
-//! on its own side (as the KUKA LWR of seed 003 does): the command is the rest pose of a
-//! spring with the given stiffness, so a probe pressed into tissue meets a compliant arm.
+//! on its own side (as the KUKA LWR of Zhang et al. does): the command is the rest pose of
+//! a spring with the given stiffness, so a probe pressed into tissue meets a compliant arm.
 
 use nalgebra::{Isometry3, Vector3};
 

@@ -1,6 +1,6 @@
 //! Force control along the probe axis in contact: a PI law on the filtered force with a
-//! damping term on its rate, acting on the commanded depth (an admittance). Seed 000 sets
-//! the depth proportionally (eq. 4), which leaves a steady-state error (about 30 % in its
+//! damping term on its rate, acting on the commanded depth (an admittance). Ma et al. set
+//! the depth proportionally (eq. 4), which leaves a steady-state error (about 30 % in their
 //! experiments) and overshoots by 1 N; integral action removes the error, the damping term
 //! and a ramped setpoint keep the overshoot small.
 //!

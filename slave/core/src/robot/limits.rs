@@ -23,7 +23,7 @@ pub struct RobotLimits {
     pub free_angular_speed_rad_per_s: f64,
     /// Commanded speed along the probe axis while approaching or in contact, m/s.
     pub contact_axial_speed_m_per_s: f64,
-    /// Commanded speed across the skin while in contact (seed 001: 6.5 mm/s), m/s.
+    /// Commanded speed across the skin while in contact (Yang et al.: 6.5 mm/s), m/s.
     pub contact_speed_m_per_s: f64,
     /// Commanded acceleration in contact, m/s^2.
     pub contact_accel_m_per_s2: f64,
@@ -63,9 +63,9 @@ pub struct RobotLimits {
     /// one means the loop lost control of the timing (20 ms: where Franka's and KUKA FRI's
     /// own communication watchdogs stop the arm too).
     pub overruns_in_row_fault: u32,
-    /// isContact (seed 000): position tolerance for reaching the entry pose, metres.
+    /// isContact (Ma et al.): position tolerance for reaching the entry pose, metres.
     pub reach_tolerance_m: f64,
-    /// isContact (seed 000): orientation tolerance for reaching the entry pose, radians.
+    /// isContact (Ma et al.): orientation tolerance for reaching the entry pose, radians.
     pub reach_tolerance_rad: f64,
 }
 

@@ -196,8 +196,8 @@ pub enum PlanRefusal {
         /// Angle, degrees.
         angle_deg: f64,
     },
-    /// The scan moves across the skin faster than the contact limit (seed 001: 6.5 mm/s),
-    /// strays too far from the landing point, or leaves the patient.
+    /// The scan moves across the skin faster than the contact limit (Yang et al.:
+    /// 6.5 mm/s), strays too far from the landing point, or leaves the patient.
     #[error("scan: {detail}")]
     Scan {
         /// What is wrong.

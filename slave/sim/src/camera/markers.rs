@@ -1,4 +1,4 @@
-//! The three coloured co-registration markers on the bed top (seed 003 III.A: "three
+//! The three coloured co-registration markers on the bed top (Zhang et al. III.A: "three
 //! markers with different colours ... each marker is a cluster of points, its geometric
 //! centre is its position").
 //!
