@@ -1,6 +1,6 @@
 //! The plan envelope: limits a plan must respect before the ambulance will even hold it
-//! for approval. The robot loop enforces its own limits again at every tick (robot-loop
-//! issue); this check refuses, up front and with a reason, what could never run.
+//! for approval. The robot loop enforces its own limits again at every tick
+//! (docs/safety.md); this check refuses, up front and with a reason, what could never run.
 
 use teleecho_protocol::{Plan, Pose};
 

@@ -3,8 +3,8 @@
 use teleecho_protocol::{Plan, PlanHash};
 
 /// A request for the robot loop. Produced only by the [`crate::Supervisor`] after a command
-/// passed the gate and every check; the loop (robot-loop issue) enforces its own limits on
-/// top whatever it is asked.
+/// passed the gate and every check; the robot loop enforces its own limits on top, whatever
+/// it is asked (docs/safety.md).
 #[derive(Debug, Clone, PartialEq)]
 pub enum ExecRequest {
     /// Run an approved plan.

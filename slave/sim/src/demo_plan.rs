@@ -1,7 +1,8 @@
 //! A simple landing planner on the slave's own surface view: straight segments up, across
-//! and down to an entry pose above a skin point. It stands in for the console's arc
-//! planner (master-core issue) in the loopback demo and the robot-loop tests; the robot
-//! loop checks its plans exactly as it checks any console's.
+//! and down to an entry pose above a skin point. It needs no fitted model, unlike the
+//! console's arc planner (`teleecho_master_core::plan`), so the headless loopback's smoke
+//! landing and the robot-loop tests use it; the robot loop checks its plans exactly as it
+//! checks any console's.
 
 use nalgebra::{Isometry3, Point3, Rotation3, UnitQuaternion, Vector3};
 use teleecho_protocol::{Plan, PlanId, Waypoint};

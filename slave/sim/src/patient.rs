@@ -96,8 +96,8 @@ impl SimPatient {
 
     /// The slave's view of this patient for the robot loop, with the bed at
     /// `robot_base_from_bed`: the skin at full inhalation, so every clearance and depth
-    /// check is conservative whatever the phase. Until the cameras' cloud feeds the view
-    /// (ambulance issue) this is what the simulated ambulance knows.
+    /// check is conservative whatever the phase. This is what the simulated ambulance knows
+    /// of its patient; the cameras' cloud does not feed it.
     pub fn view(
         &self,
         robot_base_from_bed: nalgebra::Isometry3<f64>,

@@ -107,7 +107,7 @@ pub(crate) fn overrun(
 }
 
 /// The force cap on one finite raw sample, before any filtering (less the tare's `bias`):
-/// a spike above the cap backs off too. Better one needless lift than one late one.
+/// a force spike above the cap backs off too. Better one needless lift than one late one.
 pub(crate) fn force_cap(
     raw: &WrenchReading,
     bias: &WrenchReading,

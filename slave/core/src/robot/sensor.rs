@@ -11,7 +11,7 @@ pub struct SensorLimits {
     /// This many bit-identical samples in a row mean the sensor is stuck (a live sensor
     /// always shows noise).
     pub stuck_samples: u32,
-    /// A sample this far (N) from both its predecessor and the recent trend is a spike.
+    /// A sample this far (N) from both its predecessor and the recent trend is a force spike.
     pub spike_n: f64,
     /// This many spikes within `spike_window_samples` make the sensor untrustworthy.
     pub spikes_fault: u32,
@@ -38,7 +38,7 @@ impl Default for SensorLimits {
 pub enum SampleVerdict {
     /// Plausible: use it.
     Good(WrenchReading),
-    /// A lone spike: ignore it and use the previous good sample (given here).
+    /// A lone force spike: ignore it and use the previous good sample (given here).
     Spike(WrenchReading),
     /// The sensor cannot be trusted any more.
     Faulty(SensorFault),
@@ -131,7 +131,7 @@ impl SensorCheck {
         self.spike_ages.retain(|&at| now.wrapping_sub(at) < window);
         let jump_n = (sample.force_n - self.last_good.force_n).norm();
         if jump_n > self.limits.spike_n && self.samples > 1 {
-            // A real step (contact, impact) persists; a spike is gone the next sample.
+            // A real step (contact, impact) persists; a force spike is gone the next sample.
             // Two jumped samples in a row that agree with each other are a real step.
             let confirmed = self
                 .pending

@@ -84,7 +84,7 @@ impl Controller {
     /// Checks the sample and returns the tared, filtered axial force, or `None` if the
     /// sensor cannot be used this tick (after reacting to it).
     fn sense_force(&mut self, now_s: f64, dt_s: f64, raw: &WrenchReading) -> Option<f64> {
-        // The cap is checked on every finite raw sample, before any filtering: a spike
+        // The cap is checked on every finite raw sample, before any filtering: a force spike
         // above the cap backs off too. Better one needless lift than one late one.
         if raw.is_finite() {
             if let Some(reading) = &self.last_reading {

@@ -222,15 +222,15 @@ fn dilated_is_never_below_the_disc_maximum() {
         }
         x += 0.0041;
     }
-    // A single spike: seen from within the radius, not from far away.
+    // A single peak: seen from within the radius, not from far away.
     let mut heights = vec![0.0_f32; 51 * 51];
     heights[25 * 51 + 25] = 0.3;
-    let spike = HeightField::new(Point2::new(-0.051, -0.051), 0.002, 51, 51, heights).unwrap();
-    let ds = spike.dilated(0.01).unwrap();
+    let peak = HeightField::new(Point2::new(-0.051, -0.051), 0.002, 51, 51, heights).unwrap();
+    let ds = peak.dilated(0.01).unwrap();
     assert!(ds.height_m(0.0, 0.01) >= 0.3 - 1e-6);
     assert!(ds.height_m(0.007, -0.007) >= 0.3 - 1e-6);
     assert_eq!(ds.height_m(0.03, 0.0), 0.0);
-    assert_eq!(spike.dilated(0.0).unwrap(), spike);
+    assert_eq!(peak.dilated(0.0).unwrap(), peak);
 }
 
 #[test]
