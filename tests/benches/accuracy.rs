@@ -17,7 +17,7 @@
 //! `TELEECHO_BODIES=validation` the validation bodies instead of the reported ones;
 //! `--set NAME=VALUE` a fit option (see `fit_options`).
 //!
-//! `cargo bench -p teleecho-master-core --bench accuracy [-- --breathing]`;
+//! `cargo bench -p teleecho-tests --bench accuracy [-- --breathing]`;
 //! `TELEECHO_MODEL=FILE` evaluates that model file instead of the shipped one.
 #![allow(
     clippy::print_stdout,

@@ -4,7 +4,7 @@
 //! frame by frame at the stream's point count (update time median and p99 on one thread,
 //! breathing amplitude at chest and belly against the truth).
 //!
-//! `cargo bench -p teleecho-master-core --bench fit` (release profile); `-- --frames N`
+//! `cargo bench -p teleecho-tests --bench fit` (release profile); `-- --frames N`
 //! changes the tracked frame count (default 300, 10 s of stream); `-- --dump DIR` also
 //! writes each tracked frame's cloud and the tracker's ICP source for it (the previous
 //! fit's shape and pose) for the Open3D reference (`bench/open3d/run.sh`), and times a

@@ -1,7 +1,8 @@
 //! The randomised landings of `tests/robot_approach.rs` as a library, so a scenario can be
 //! replayed at another robot placement: a seeded body, bed pose, breathing pattern and
 //! candidate targets; a landing on the first target the arm reaches, settled and held
-//! while the patient breathes; the figures the acceptance numbers are checked against.
+//! while the patient breathes; the figures the settling and holding limits below are
+//! checked against.
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -14,13 +15,14 @@ use crate::robot::Rig;
 
 /// The setpoint every landing asks for, newtons.
 pub const SETPOINT_N: f64 = 5.0;
-/// Settling band, newtons (the acceptance numbers).
+/// Settling band, newtons: the force has settled once it stays within this of the
+/// setpoint, and it may overshoot the setpoint by at most this.
 pub const BAND_N: f64 = 0.5;
 /// Settling time, seconds.
 pub const SETTLE_S: f64 = 1.0;
 /// How long each landing is held while the patient breathes: two or more breaths.
 pub const HOLD_S: f64 = 9.0;
-/// While holding, the force stays inside the seed 001 style band [F - f, F + f].
+/// While holding, the force stays inside a band [F - f, F + f], as in Yang et al.
 pub const HOLD_BAND_N: f64 = 1.0;
 
 /// One randomised scenario.
@@ -93,7 +95,7 @@ pub struct Landing {
 }
 
 impl Landing {
-    /// Panics, naming `seed`, unless the landing meets the acceptance numbers: settled
+    /// Panics, naming `seed`, unless the landing meets the limits above: settled
     /// within [`SETTLE_S`], overshoot at most [`BAND_N`], held within [`HOLD_BAND_N`] of
     /// the setpoint, never at the force cap.
     pub fn assert_accepted(&self, seed: u64) {

@@ -2,7 +2,7 @@
 //! stream: the cloud rendered by z-buffer with the depth-noise model, cropped and voxel
 //! downsampled as the agent does, the arm in view. Errors are measured against the
 //! simulator's true skin; the figures print with `--nocapture`. Evaluation helpers are
-//! shared with the fit benchmark (`master/core/benches/fit.rs`).
+//! shared with the fit benchmark (`tests/benches/fit.rs`).
 #![allow(
     clippy::expect_used,
     clippy::unwrap_used,

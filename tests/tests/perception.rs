@@ -1,4 +1,4 @@
-//! The ambulance's perception against the simulator's ground truth (seed 003 III.A):
+//! The ambulance's perception against the simulator's ground truth (Zhang et al. III.A):
 //! marker co-registration recovers each camera's pose, and the merged, cropped cloud's
 //! distance to the true surface is what the configured depth-noise model predicts.
 //! Frames are rendered in virtual time: no clock, no threads.

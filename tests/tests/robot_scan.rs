@@ -1,4 +1,4 @@
-//! Scanning after landing (seed 001 section II.C): the probe follows a path across the
+//! Scanning after landing (Yang et al. section II.C): the probe follows a path across the
 //! skin at no more than 6.5 mm/s, keeps the force inside the band [F - f, F + f], and
 //! tilts towards the end of its face that presses harder until the face sits evenly.
 #![allow(

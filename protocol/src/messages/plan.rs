@@ -27,10 +27,11 @@ pub struct Plan {
     /// The highest Cartesian probe speed the path may use, m/s (the ambulance enforces its
     /// own lower cap as well).
     pub max_speed_m_per_s: f64,
-    /// After landing, a scan across the skin (seed 001): points in the landing pose's x-y
-    /// plane, timed from when the contact force has settled. Empty: land and hold.
+    /// After landing, a scan across the skin (Yang et al.): points in the landing pose's
+    /// x-y plane, timed from when the contact force has settled. Empty: land and hold.
     pub scan: Vec<ScanPoint>,
-    /// Half-width `f` of the force band `[F - f, F + f]` the scan keeps (seed 001), newtons.
+    /// Half-width `f` of the force band `[F - f, F + f]` the scan keeps (Yang et al.),
+    /// newtons.
     pub force_band_n: f64,
 }
 

@@ -116,7 +116,7 @@ pub enum FaultCode {
     Workspace,
     /// Tag 4: a joint neared its limit.
     JointLimit,
-    /// Tag 5: a sensor sample was invalid (NaN, stuck, spike).
+    /// Tag 5: a sensor sample was invalid (NaN, stuck, force spike).
     Sensor,
     /// Tag 6: the control loop missed its deadline.
     ControllerOverrun,
