@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Open3D reference for the fit benchmark (master/core/benches/fit.rs).
+"""Open3D reference for the fit benchmark (tests/benches/fit.rs).
 
-Reads the frames `cargo bench -p teleecho-master-core --bench fit -- --dump DIR` wrote
+Reads the frames `cargo bench -p teleecho-tests --bench fit -- --dump DIR` wrote
 (each tracked frame's cloud in the robot base frame, and the ICP source our tracker used
 for it: the previous fit's shape in the model frame, its front vertices and the previous
 robot_base_from_model) and, per frame, on one thread:

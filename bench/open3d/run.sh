@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The fit benchmark against Open3D, one run on the same data: builds and runs the fit bench
-# (master/core/benches/fit.rs) with --dump into a temporary directory, runs the Open3D
+# (tests/benches/fit.rs) with --dump into a temporary directory, runs the Open3D
 # point-to-plane reference (icp_reference.py) on the same frames, and prints both sides
 # and the ratio Open3D / ours of the medians. Manual; not part of CI.
 #
@@ -50,8 +50,8 @@ else
 fi
 
 cd "$repo"
-echo "== ours: cargo bench -p teleecho-master-core --bench fit -- --frames $frames --dump $dump"
-cargo bench -p teleecho-master-core --bench fit --locked -- --frames "$frames" --dump "$dump" \
+echo "== ours: cargo bench -p teleecho-tests --bench fit -- --frames $frames --dump $dump"
+cargo bench -p teleecho-tests --bench fit --locked -- --frames "$frames" --dump "$dump" \
     >"$dump/bench.log"
 grep -E '^(model|track|dump)' "$dump/bench.log"
 echo "== Open3D: bench/open3d/icp_reference.py (same frames)"

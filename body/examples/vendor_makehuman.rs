@@ -1,8 +1,8 @@
-//! Regenerates the vendored MakeHuman body data in `slave/sim/data/makehuman/` from a
+//! Regenerates the vendored MakeHuman body data in `body/data/makehuman/` from a
 //! MakeHuman/MPFB2 asset folder (see `data/makehuman/README.md` for the format).
 //!
 //! ```text
-//! cargo run -p teleecho-slave-sim --example vendor_makehuman -- <makehuman dir> [<out dir>]
+//! cargo run -p teleecho-body --example vendor_makehuman -- <makehuman dir> [<out dir>]
 //! ```
 //!
 //! `<makehuman dir>` holds `3dobjs/base.obj`, `targets/macrodetails/`,
@@ -22,9 +22,9 @@ use flate2::Compression;
 use flate2::read::GzDecoder;
 use flate2::write::GzEncoder;
 
-/// Must match `slave/sim/src/body/data.rs`.
+/// Must match `body/src/data.rs`.
 const MAGIC: &[u8; 8] = b"TEMHBODY";
-/// Must match `slave/sim/src/body/data.rs`.
+/// Must match `body/src/data.rs`.
 const VERSION: u32 = 1;
 /// Base positions are stored in units of 1e-5 m (0.0001 dm, the precision of base.obj).
 const BASE_UNITS_PER_DM: f64 = 10_000.0;
@@ -32,9 +32,9 @@ const BASE_UNITS_PER_DM: f64 = 10_000.0;
 const TARGET_UNITS_PER_DM: f64 = 1_000.0;
 /// The vendored file's name inside the output directory.
 const DATA_FILE: &str = "hm08_body.bin.gz";
-/// Must match `slave/sim/src/body/data.rs`.
+/// Must match `body/src/data.rs`.
 const LOCAL_MAGIC: &[u8; 8] = b"TEMHLOCL";
-/// Must match `slave/sim/src/body/data.rs`.
+/// Must match `body/src/data.rs`.
 const LOCAL_VERSION: u32 = 1;
 /// The local targets' file inside the output directory.
 const LOCAL_FILE: &str = "hm08_local.bin.gz";
