@@ -32,9 +32,9 @@ const INBOX: usize = 256;
 pub(crate) const OUTBOX: usize = 1024;
 /// A snapshot goes to the core task every this many ticks (100 Hz).
 const SNAPSHOT_EVERY: u64 = 10;
-/// Probe pose on zenoh every this many ticks (100 Hz; the issue asks >= 50 Hz).
+/// Probe pose on zenoh every this many ticks (100 Hz; never less than 50 Hz).
 const POSE_EVERY: u64 = 10;
-/// Wrench on zenoh every this many ticks (500 Hz; the issue asks >= 100 Hz).
+/// Wrench on zenoh every this many ticks (500 Hz; never less than 100 Hz).
 const WRENCH_EVERY: u64 = 2;
 /// The loop sleeps until this long before a deadline and spins the rest. Zero: sleep
 /// only. On this kind of shared 2-core machine spinning buys tens of microseconds of

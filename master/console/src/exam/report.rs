@@ -1,4 +1,4 @@
-//! The headless exam's JSON report. Field names are an interface (issue 5): scripts read
+//! The headless exam's JSON report. Field names are an interface: scripts read
 //! `auto_approved`, `targets[].{name, reached, position_error_mm, axis_error_deg,
 //! max_force_n}`, `fit.{rms_mm, modes, update_ms_p50, update_ms_p99}` and
 //! `stream.{rate_hz, latency_ms_p50, latency_ms_p99, mbit_per_s}`. Extend, never rename.
