@@ -2,10 +2,10 @@
 //! probe tip, the probe tip's geometric Jacobian, and the joint limits with the margin the
 //! planner and the robot loop keep from them. The inverse kinematics is in `ik.rs`.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, SMatrix, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::JOINTS;
-use crate::chain::{ArmKinematics, Chain};
+use crate::chain::{ArmKinematics, Chain, ProbeTipJacobian};
 use crate::probe::default_probe_tool;
 
 /// Degrees to radians, usable in constants.
@@ -19,10 +19,6 @@ pub const DEFAULT_JOINT_MARGIN_RAD: f64 = 5.0 * DEG;
 /// Slack on the limit checks, radians: absorbs the rounding of `limit - margin` so a joint the
 /// solver clamped exactly onto its soft limit counts as at that limit, not just outside it.
 pub(crate) const LIMIT_SLACK_RAD: f64 = 1e-9;
-
-/// The probe tip's geometric Jacobian in the robot base frame: rows 0..3 map joint rates
-/// (rad/s) to the tip's linear velocity (m/s), rows 3..6 to its angular velocity (rad/s).
-pub type ProbeTipJacobian = SMatrix<f64, 6, JOINTS>;
 
 /// An arm carrying a probe: its kinematics, the tool transform, and how far the solver
 /// keeps from the joint limits.

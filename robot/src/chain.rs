@@ -1,10 +1,13 @@
 //! A 7-joint serial arm as a Denavit–Hartenberg chain: the table, the limits, and one
 //! configuration's joint frames (forward kinematics and the geometric Jacobian).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::JOINTS;
-use crate::arm::ProbeTipJacobian;
+
+/// The probe tip's geometric Jacobian in the robot base frame: rows 0..3 map joint rates
+/// (rad/s) to the tip's linear velocity (m/s), rows 3..6 to its angular velocity (rad/s).
+pub type ProbeTipJacobian = SMatrix<f64, 6, JOINTS>;
 
 /// Below this a DH row's `sin alpha` or `cos alpha` computed from an angle counts as exactly
 /// 0 (and one within it of ±1 as ±1), so a table given as angles (the wire form) keeps the

@@ -10,8 +10,8 @@
 use nalgebra::{Isometry3, Matrix3, Matrix6, Rotation3, SVector, UnitQuaternion, Vector3, Vector6};
 
 use crate::JOINTS;
-use crate::arm::{Arm, LIMIT_SLACK_RAD, ProbeTipJacobian};
-use crate::chain::{ArmKinematics, Chain};
+use crate::arm::{Arm, LIMIT_SLACK_RAD};
+use crate::chain::{ArmKinematics, Chain, ProbeTipJacobian};
 
 /// Most iterations [`Arm::solve_probe_tip`] runs before it reports
 /// [`IkError::Unreachable`]; bounds the solver's time in the 1 kHz loop.

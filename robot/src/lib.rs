@@ -25,8 +25,8 @@ pub mod probe;
 #[cfg(test)]
 mod tests;
 
-pub use arm::{Arm, DEFAULT_JOINT_MARGIN_RAD, ProbeTipJacobian};
-pub use chain::{ArmKinematics, DhJoint};
+pub use arm::{Arm, DEFAULT_JOINT_MARGIN_RAD};
+pub use chain::{ArmKinematics, DhJoint, ProbeTipJacobian};
 pub use description::{DescriptionError, RobotModel};
 pub use ik::{
     IK_MAX_ITERATIONS, IK_POSITION_TOLERANCE_M, IK_ROTATION_TOLERANCE_RAD, IkError, IkSolution,

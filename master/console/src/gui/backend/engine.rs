@@ -13,18 +13,19 @@ use teleecho_master_core::fit::{Fit, FitOptions, Tracker};
 use teleecho_master_core::flow::{ExamFlow, FlowConfig};
 use teleecho_master_core::plan::isometry_from_pose;
 use teleecho_master_core::{MasterEvent, StreamReport};
+use teleecho_protocol::PlanId;
 use tokio::sync::mpsc;
 
 use super::BackendOptions;
 use super::connect::{
     Clouds, Live, Start, connect_remote, list_ambulances, next_cloud, next_event, start_loopback,
 };
-use super::exam::PlanResult;
 use crate::gui::command::{Command, Issued};
 use crate::gui::snapshot::{
     CloudView, ConnectionView, FORCE_WINDOW_S, FitView, LOG_LINES, LogLine, Phase, RobotView,
     Shared, Snapshot, TargetStatus, TargetView,
 };
+use crate::planning::Planned;
 use crate::stream::ReceivedCloud;
 
 /// Force samples closer together than this are thinned out of the plot's history.
@@ -54,6 +55,13 @@ pub(super) enum Job {
     /// A plan the flow asked for (it drops a stale one by its plan id).
     Planned(PlanResult),
     Ambulances(Result<Vec<String>, String>),
+}
+
+/// A plan made off the task, for the flow to propose (or drop, if it is stale).
+pub(super) struct PlanResult {
+    pub(super) plan_id: PlanId,
+    pub(super) target: String,
+    pub(super) result: Result<Planned, String>,
 }
 
 /// The backend task.

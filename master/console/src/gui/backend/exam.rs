@@ -9,24 +9,17 @@ use teleecho_master_core::flow::{
     Approver, FlowError, FlowOutput, LogLine, Outcome, PlanFate, PlanTicket, TargetOutcome,
 };
 use teleecho_master_core::plan::{ObstacleSet, TargetGoal, isometry_from_pose};
-use teleecho_protocol::{CommandBody, PlanId, RobotMode};
+use teleecho_protocol::{CommandBody, RobotMode};
 
-use super::engine::{Engine, Job};
+use super::engine::{Engine, Job, PlanResult};
 use crate::gui::command::{Command, Source};
 use crate::gui::snapshot::{ExecutionView, PlanView, TargetStatus};
-use crate::planning::{PlanRequest, Planned};
+use crate::planning::PlanRequest;
 
 /// Plans are made only on a cloud frame younger than this.
 const MAX_FRAME_AGE: std::time::Duration = std::time::Duration::from_secs(1);
 /// A picked point farther than this from the fitted surface is refused, metres.
 const MAX_PICK_OFF_SURFACE_M: f64 = 0.01;
-
-/// A plan made off the task, for the flow to propose (or drop, if it is stale).
-pub(super) struct PlanResult {
-    plan_id: PlanId,
-    target: String,
-    result: Result<Planned, String>,
-}
 
 impl Engine {
     /// The operator's acts on the exam (all through the flow but the e-stop release).
