@@ -193,7 +193,7 @@ pub const CROP_RULE: &str = "Vertices of MakeHuman's body chosen once on the ave
 (every BodyParams at 0.5, even race mix), unposed in the bed frame: between 90 mm below the \
 pubic symphysis' level (the groin) and 50 mm above the sternal notch's level (the base of the \
 neck) along y, inside the torso half-width at that \
-level (teleecho_slave_sim Landmarks::torso_half_width_m: through the hips', waist and chest \
+level (teleecho_body Landmarks::torso_half_width_m: through the hips', waist and chest \
 sides, constant above the chest and below the hips), exactly above the chest sides' level \
 (this cuts the arms off at the mid-axillary lines) and 12 % wider below it (the flanks bulge \
 past the interpolated width), then the connected component (over the mesh's edges) that holds the \
