@@ -95,22 +95,26 @@ pub fn peer_certificate_check(data: &[u8]) {
     let _ = teleecho_link::certified_peer(&chain);
 }
 
-/// Any bytes as a ROS 2 CDR payload (zenoh telemetry): decoding a `PoseStamped` or a
-/// `WrenchStamped` returns a typed error, or a message that re-encodes to bytes decoding to
-/// the same message.
+/// Any bytes as a ROS 2 CDR payload (zenoh telemetry and camera frames), decoded as every
+/// message type the data plane carries: each returns a typed error, or a message that
+/// re-encodes to bytes decoding to the same message.
 pub fn decode_cdr_check(data: &[u8]) {
-    use teleecho_dataplane::ros2::{PoseStamped, WrenchStamped};
-    if let Ok(pose) = PoseStamped::decode_cdr(data) {
-        let bytes = pose.encode_cdr().expect("a decoded pose re-encodes");
-        assert_eq!(PoseStamped::decode_cdr(&bytes).expect("and decodes"), pose);
+    use teleecho_dataplane::ros2::{
+        CdrMessage, CompressedImage, CompressedVideo, Header, PoseStamped, Time, WrenchStamped,
+    };
+    fn one<M: CdrMessage + PartialEq + std::fmt::Debug>(data: &[u8]) {
+        if let Ok(message) = M::decode_cdr(data) {
+            let bytes = message.encode_cdr().expect("a decoded message re-encodes");
+            assert_eq!(bytes.len(), message.encoded_len().expect("and has a size"));
+            assert_eq!(M::decode_cdr(&bytes).expect("and decodes"), message);
+        }
     }
-    if let Ok(wrench) = WrenchStamped::decode_cdr(data) {
-        let bytes = wrench.encode_cdr().expect("a decoded wrench re-encodes");
-        assert_eq!(
-            WrenchStamped::decode_cdr(&bytes).expect("and decodes"),
-            wrench
-        );
-    }
+    one::<PoseStamped>(data);
+    one::<WrenchStamped>(data);
+    one::<CompressedImage>(data);
+    one::<CompressedVideo>(data);
+    one::<Header>(data);
+    one::<Time>(data);
 }
 
 /// Any bytes as a point-cloud sample: the Draco payload decoder and the metadata parser

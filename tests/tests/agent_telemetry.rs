@@ -11,7 +11,7 @@ use std::time::Duration;
 use teleecho_testkit::free_port;
 
 use teleecho_dataplane::DataPlaneOptions;
-use teleecho_dataplane::ros2::{PoseStamped, WrenchStamped};
+use teleecho_dataplane::ros2::{CdrMessage, PoseStamped, WrenchStamped};
 use teleecho_link::{CertificateAuthority, IdentityRequest, LinkSettings};
 use teleecho_protocol::Role;
 use teleecho_slave_agent::{Agent, AgentOptions};

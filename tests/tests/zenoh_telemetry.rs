@@ -12,7 +12,7 @@ use std::time::Duration;
 use teleecho_testkit::free_port;
 
 use teleecho_dataplane::ros2::{
-    Header, Point, Pose, PoseStamped, Quaternion, Time, Vector3, Wrench, WrenchStamped,
+    CdrMessage, Header, Point, Pose, PoseStamped, Quaternion, Time, Vector3, Wrench, WrenchStamped,
 };
 use teleecho_dataplane::{DataPlaneKeys, DataPlaneOptions};
 use teleecho_slave_agent::data_plane::{DataPlane, TelemetryFeed, TelemetrySample};

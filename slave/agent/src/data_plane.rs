@@ -34,7 +34,7 @@ use std::fmt;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use teleecho_dataplane::ros2::{CdrError, PoseStamped, WrenchStamped};
+use teleecho_dataplane::ros2::{CdrError, CdrMessage, PoseStamped, WrenchStamped};
 use teleecho_dataplane::{ConfigError, DataPlaneKeys, DataPlaneOptions, TELEMETRY_PRIORITY};
 use tokio::sync::{mpsc, oneshot};
 use tokio::task::JoinHandle;
