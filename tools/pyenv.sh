@@ -13,7 +13,7 @@ want="$(sha256sum "$requirements" | cut -d' ' -f1)"
 python="$venv/bin/python"
 
 if [ -x "$python" ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] \
-    && "$python" -c 'import DracoPy, numpy, zenoh' >/dev/null 2>&1; then
+    && "$python" -c 'import DracoPy, numpy, zenoh, rosbags' >/dev/null 2>&1; then
     echo "$python"
     exit 0
 fi
@@ -26,6 +26,6 @@ if [ ! -x "$python" ]; then
 fi
 "$python" -m pip install --quiet --disable-pip-version-check --no-input \
     --only-binary=:all: -r "$requirements" >&2
-"$python" -c 'import DracoPy, numpy, zenoh' >&2
+"$python" -c 'import DracoPy, numpy, zenoh, rosbags' >&2
 echo "$want" >"$stamp"
 echo "$python"

@@ -1,4 +1,4 @@
-//! Running the Python side of interop tests (DracoPy, eclipse-zenoh) with a deadline.
+//! Running the Python side of interop tests (DracoPy, eclipse-zenoh, rosbags) with a deadline.
 //!
 //! The interpreter is `$TELEECHO_PYTHON`, else `<workspace>/target/pyenv/bin/python`
 //! (tools/pyenv.sh), else `python3`. When a test's Python modules are missing it fails if
