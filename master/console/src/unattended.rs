@@ -146,7 +146,8 @@ async fn choose(
     }
 }
 
-/// Acts on one output: approves a held plan, writes the log; the outcome when it comes.
+/// Acts on one output: approves a held plan, writes the flow's log (which says what
+/// happened at each step); the outcome when it comes.
 fn react(
     console: &mut Console,
     flow: &mut ExamFlow,
@@ -156,7 +157,6 @@ fn react(
 ) -> Result<Option<TargetOutcome>, ConsoleError> {
     match output {
         FlowOutput::Held { plan_id, hash } => {
-            let _ = writeln!(out, "{plan_id} held by the ambulance, awaiting approval");
             let approved = console.act(|session, now| {
                 Ok(flow.approve(now, plan_id, hash, approver.clone(), session))
             })?;
@@ -164,27 +164,14 @@ fn react(
                 let _ = writeln!(out, "{plan_id}: the approval was not sent: {e}");
             }
         }
-        FlowOutput::Accepted { plan_id, .. } => {
-            let _ = writeln!(out, "{plan_id} accepted for execution by the ambulance");
-        }
-        FlowOutput::Contact { .. } => {
-            let _ = writeln!(out, "in contact; regulating the force");
-        }
         FlowOutput::Log(LogLine { text, .. }) => {
             let _ = writeln!(out, "{text}");
         }
-        FlowOutput::Outcome(outcome) => {
-            if let Some(median) = outcome.median_force_n() {
-                let _ = writeln!(
-                    out,
-                    "contact force {median:.2} N (median of {} samples)",
-                    outcome.forces_n.len()
-                );
-            }
-            return Ok(Some(outcome));
-        }
+        FlowOutput::Outcome(outcome) => return Ok(Some(outcome)),
         FlowOutput::PlanRequested { .. }
         | FlowOutput::Proposed { .. }
+        | FlowOutput::Accepted { .. }
+        | FlowOutput::Contact { .. }
         | FlowOutput::Approved { .. }
         | FlowOutput::Following { .. }
         | FlowOutput::RetractRequested { .. } => {}
