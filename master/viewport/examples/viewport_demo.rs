@@ -307,9 +307,8 @@ impl Demo {
         if let Some(n) = self.args.frames
             && self.intervals_ms.len() >= n
         {
-            let mut sorted = self.intervals_ms.clone();
-            sorted.sort_by(f64::total_cmp);
-            let q = |p: f64| sorted[((sorted.len() - 1) as f64 * p).round() as usize];
+            let sorted = &self.intervals_ms;
+            let q = |p: f64| teleecho_geometry::stats::quantile(sorted, p).unwrap_or(f64::NAN);
             println!(
                 "viewport_demo frames={} stream={} median_ms={:.2} p99_ms={:.2} max_ms={:.2} fps_at_median={:.1}",
                 sorted.len(),

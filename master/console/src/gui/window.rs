@@ -114,9 +114,8 @@ impl Window {
             }
         }
         if self.frames.len() >= wanted {
-            let mut sorted = self.frames.clone();
-            sorted.sort_by(f64::total_cmp);
-            let at = |q: f64| sorted[((sorted.len() - 1) as f64 * q).round() as usize];
+            let sorted = &self.frames;
+            let at = |q: f64| teleecho_geometry::stats::quantile(sorted, q).unwrap_or(f64::NAN);
             let view = self.app.view();
             tracing::info!("frame times measured");
             #[allow(clippy::print_stdout, reason = "the benchmark's report")]

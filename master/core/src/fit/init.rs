@@ -93,8 +93,7 @@ fn surface_height(points: &[Point3<f64>], centre: nalgebra::Vector2<f64>) -> f64
     if near.is_empty() {
         near = points.iter().map(|p| p.z).collect();
     }
-    near.sort_by(f64::total_cmp);
-    near.get(near.len() / 2).copied().unwrap_or(0.0)
+    teleecho_geometry::stats::quantile(&near, 0.5).unwrap_or(0.0)
 }
 
 /// The model's front vertex nearest (in xy) its centroid: the point laid onto the cloud's

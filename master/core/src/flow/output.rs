@@ -227,11 +227,10 @@ pub enum FlowOutput {
 }
 
 impl TargetOutcome {
-    /// The median axial contact force, newtons, if any was sampled.
+    /// The median axial contact force (the one quantile's nearest rank), newtons, if any
+    /// was sampled.
     pub fn median_force_n(&self) -> Option<f64> {
-        let mut sorted = self.forces_n.clone();
-        sorted.sort_by(f64::total_cmp);
-        sorted.get(sorted.len() / 2).copied()
+        teleecho_geometry::stats::quantile(&self.forces_n, 0.5)
     }
 
     /// The largest axial contact force, newtons, if any was sampled.
