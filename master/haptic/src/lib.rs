@@ -1,8 +1,9 @@
 //! 6-DoF input for the console: the haptic device trait and its implementations.
 //!
-//! A device (mouse and keyboard, gamepad, SpaceMouse, scripted) is polled with the
-//! caller's clock and yields a [`DeviceSample`]; [`CursorMapping`] turns device motion
-//! into the cursor pose in the scene (scale, axis alignment, clutch);
+//! A device (mouse and keyboard, SpaceMouse, scripted, and gamepads with the `gamepad`
+//! feature) is polled with the caller's clock and yields a [`DeviceSample`];
+//! [`CursorMapping`] turns device motion into the cursor pose in the scene (scale, axis
+//! alignment, clutch);
 //! [`TriangleSurface`] snaps the cursor to the fitted patient surface and
 //! [`probe_pose_at`] turns the snapped point into a landing goal; [`VirtualWall`] gives
 //! devices with force output the surface to feel. Everything but the device shells is
@@ -18,6 +19,7 @@ mod surface;
 mod wall;
 
 pub use device::{Buttons, DeviceSample, HapticDevice};
+#[cfg(feature = "gamepad")]
 pub use devices::gamepad::Gamepad;
 pub use devices::gamepad_map::{GamepadAxes, GamepadRates, apply_deadzone, gamepad_rates};
 pub use devices::mouse_keyboard::{KeyboardMouseInput, MouseKeyboard};
@@ -34,3 +36,7 @@ pub use rate::{
 };
 pub use surface::{SurfacePoint, TriangleSurface};
 pub use wall::VirtualWall;
+
+/// Whether this build has the gamepad device (`Gamepad`, through gilrs): the `gamepad`
+/// feature, off by default because gilrs links libudev.
+pub const GAMEPAD_SUPPORTED: bool = cfg!(feature = "gamepad");

@@ -4,8 +4,10 @@
 //! pick a goal on the surface, and hold-to-approve the plan on show.
 
 use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+#[cfg(feature = "gamepad")]
+use teleecho_haptic::Gamepad;
 use teleecho_haptic::{
-    Buttons, CursorMapping, DeviceSample, Gamepad, HapticDevice, KeyboardMouseInput, MouseKeyboard,
+    Buttons, CursorMapping, DeviceSample, HapticDevice, KeyboardMouseInput, MouseKeyboard,
     SpaceMouse, SurfacePoint, TriangleSurface, VirtualWall, probe_pose_at,
 };
 
@@ -19,6 +21,10 @@ const WALL: VirtualWall = VirtualWall {
     stiffness_n_per_m: 400.0,
     max_force_n: 3.0,
 };
+/// What a console built without the `gamepad` feature says when a gamepad is chosen.
+#[cfg(not(feature = "gamepad"))]
+pub const GAMEPAD_MISSING: &str = "Gamepads need a build with `--features gamepad` (gilrs, \
+    which links libudev); the current device stays in use";
 /// Where the cursor starts above the patient's origin, metres.
 const START_HEIGHT_M: f64 = 0.2;
 
@@ -29,7 +35,8 @@ pub enum DeviceKind {
     MouseKeyboard,
     /// A 3Dconnexion SpaceMouse through spacenavd.
     SpaceMouse,
-    /// A gamepad through gilrs.
+    /// A gamepad through gilrs; only in a build with the `gamepad` feature (elsewhere the
+    /// menu says so and selecting it explains why it is missing).
     Gamepad,
     /// A scripted device (tests, demos).
     Scripted,
@@ -41,7 +48,8 @@ impl DeviceKind {
         match self {
             DeviceKind::MouseKeyboard => "Mouse and keyboard",
             DeviceKind::SpaceMouse => "SpaceMouse (spacenavd)",
-            DeviceKind::Gamepad => "Gamepad",
+            DeviceKind::Gamepad if cfg!(feature = "gamepad") => "Gamepad",
+            DeviceKind::Gamepad => "Gamepad (needs a build with --features gamepad)",
             DeviceKind::Scripted => "Scripted",
         }
     }
@@ -107,9 +115,15 @@ impl Input {
             DeviceKind::SpaceMouse => SpaceMouse::connect()
                 .map(|d| Box::new(d) as Box<dyn HapticDevice>)
                 .map_err(|e| e.to_string()),
+            #[cfg(feature = "gamepad")]
             DeviceKind::Gamepad => Gamepad::open()
                 .map(|d| Box::new(d) as Box<dyn HapticDevice>)
                 .map_err(|e| e.to_string()),
+            #[cfg(not(feature = "gamepad"))]
+            DeviceKind::Gamepad => {
+                self.status = GAMEPAD_MISSING.into();
+                return;
+            }
             DeviceKind::Scripted => Err("a scripted device is given by a test or demo".into()),
         };
         match opened {
@@ -371,6 +385,30 @@ mod tests {
             .inspect(|i| assert_eq!(i.source, Source::Device))
             .map(|i| i.command)
             .collect()
+    }
+
+    #[cfg(not(feature = "gamepad"))]
+    #[test]
+    fn without_the_feature_gamepads_say_how_to_get_them() {
+        let mut input = Input::new();
+        assert!(DeviceKind::Gamepad.label().contains("--features gamepad"));
+        input.select(DeviceKind::Gamepad);
+        assert_eq!(input.kind(), DeviceKind::MouseKeyboard);
+        assert_eq!(input.status, GAMEPAD_MISSING);
+    }
+
+    #[cfg(feature = "gamepad")]
+    #[test]
+    fn with_the_feature_gamepads_open_or_say_why_not() {
+        let mut input = Input::new();
+        assert_eq!(DeviceKind::Gamepad.label(), "Gamepad");
+        input.select(DeviceKind::Gamepad);
+        // CI has no pads (gilrs then opens with none) and may have no udev.
+        assert!(
+            input.kind() == DeviceKind::Gamepad || input.status.contains("unavailable"),
+            "{}",
+            input.status
+        );
     }
 
     fn device_holding_from(t_s: f64) -> Box<ScriptedDevice> {

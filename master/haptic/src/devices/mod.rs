@@ -1,5 +1,6 @@
 //! Device implementations, one file each, with their sans-IO mappings split out.
 
+#[cfg(feature = "gamepad")]
 pub mod gamepad;
 pub mod gamepad_map;
 pub mod mouse_keyboard;
