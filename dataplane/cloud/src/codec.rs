@@ -1,4 +1,5 @@
-//! Encoding to and decoding from Draco point-cloud bitstreams through draco-rs.
+//! Encoding to and decoding from Draco point-cloud bitstreams through teleecho-draco (Draco
+//! 1.5.7 compiled from vendored sources).
 //!
 //! The encoder writes a plain Draco bitstream (no metadata) that any Draco decoder reads:
 //! one float32 x3 POSITION attribute quantised to the derived bits and, optionally, one
@@ -6,28 +7,24 @@
 //!
 //! # Hostile input
 //!
-//! Draco's C++ decoder has no Rust-side safety net: a crash there aborts the process. Before
-//! any byte reaches it, [`decode`] caps the payload size, reads the header and attribute
-//! descriptors in Rust ([`crate::parse_stream_info`]) and refuses bad magic, meshes, unknown
-//! versions or methods, metadata, point counts over the limit, duplicate attribute ids and
-//! attribute layouts we could not copy out safely. After Draco decodes, the cloud's point
-//! and attribute counts and attribute ids are cross-checked against the descriptors before
-//! any value is read (draco-rs looks attributes up by a unique id taken from the stream and
-//! copies as many bytes as the attribute holds: an unchecked stream could make it read a
-//! missing attribute or overrun our buffer).
+//! Before any byte reaches Draco's C++, [`decode`] caps the payload size, reads the header
+//! and attribute descriptors in Rust ([`crate::parse_stream_info`]) and refuses bad magic,
+//! meshes, unknown versions or methods, metadata, point counts over the limit, duplicate
+//! attribute ids and attribute layouts we could not copy out safely. After Draco decodes,
+//! the cloud's point count and every attribute's type, data type, component count and
+//! unique id are cross-checked against the descriptors before any value is read, and
+//! teleecho-draco checks each read against Draco's buffers.
 //!
 //! Measured on Draco 1.5.7 (through DracoPy, which turns C++ exceptions into Python ones):
 //! 40,000 random corruptions, every truncation and random payloads behind valid headers
 //! gave decode errors or (for most corruptions of the payload) a different but well-formed
 //! cloud, never a crash. The one failure mode was a corrupted header point count (e.g.
-//! 2^31 - 1): Draco then throws `std::bad_alloc`, which across draco-rs's FFI would
-//! terminate the process; the point-count cap refuses those before Draco runs. Draco has
-//! no checksum, so a flipped payload bit usually decodes to slightly different points:
-//! integrity is the transport's job.
+//! 2^31 - 1): Draco then throws `std::bad_alloc`. teleecho-draco's shim turns that into an
+//! error too, but only after Draco has tried to allocate, so the point-count cap still
+//! refuses such streams before Draco runs. Draco has no checksum, so a flipped payload bit
+//! usually decodes to slightly different points: integrity is the transport's job.
 
-use draco_rs::pointcloud::{PointCloud, PointCloudBuilder};
-use draco_rs::prelude::ffi::draco::{DataType, GeometryAttribute_Type};
-use draco_rs::prelude::{AttrId, Decoder, DecoderBuffer, Encoder, GetDracoInner};
+use teleecho_draco::{EncodeOptions, PointCloud};
 
 use crate::bitstream::{
     ATTR_COLOR, ATTR_POSITION, DT_FLOAT32, DT_UINT8, EncodingMethod, StreamInfo, parse_stream_info,
@@ -131,36 +128,18 @@ pub fn encode(
     let extent_m = cube_extent_m(points_m);
     let bits = params.bits_for_extent(extent_m)?;
 
-    // MAX_POINTS < u32::MAX, checked above.
-    let count = points_m.len() as u32;
-    let mut builder = PointCloudBuilder::new(count);
-    let position_id =
-        builder.add_attribute(GeometryAttribute_Type::POSITION, 3, DataType::DT_FLOAT32);
-    // Each value handed to the builder is exactly the attribute's size: 3 x f32, 3 x u8.
-    for (i, p) in (0..count).zip(points_m) {
-        builder.add_point(position_id, i, &p[..]);
-    }
-    if let Some(colours) = colours {
-        let colour_id = builder.add_attribute(GeometryAttribute_Type::COLOR, 3, DataType::DT_UINT8);
-        for (i, c) in (0..count).zip(colours) {
-            builder.add_point(colour_id, i, &c[..]);
-        }
-    }
-    // No deduplication: the point count and (at speed 10) the order are the caller's.
-    let cloud = builder.build(false);
-
-    // `bits` and the speeds are validated small integers.
-    let mut encoder = Encoder::new()
-        .set_speed_options(
-            i32::from(params.encode_speed),
-            i32::from(params.decode_speed),
-        )
-        .set_attribute_quantization(GeometryAttribute_Type::POSITION, bits as i32);
-    let buffer = cloud
-        .to_buffer(&mut encoder)
-        .map_err(|status| CodecError::Encoder(status.to_string()))?;
+    // `bits` and the speeds are validated small integers; Draco picks the coder from the
+    // encode speed (10 sequential, else kd-tree), as it always has for our streams.
+    let options = EncodeOptions {
+        quantization_bits: bits,
+        encode_speed: params.encode_speed,
+        decode_speed: params.decode_speed,
+        method: None,
+    };
+    let bytes = teleecho_draco::encode(points_m, colours, &options)
+        .map_err(|e| CodecError::Encoder(e.to_string()))?;
     Ok(EncodedCloud {
-        bytes: buffer.as_slice().to_vec(),
+        bytes,
         quantisation_bits: bits,
         step_m: step_for_bits(extent_m, bits),
         point_count: points_m.len(),
@@ -191,30 +170,34 @@ pub fn decode_with_limits(bytes: &[u8], limits: &DecodeLimits) -> Result<Decoded
     let info = parse_stream_info(bytes, limits.max_points)?;
     let layout = Layout::from_info(&info)?;
 
-    let mut buffer = DecoderBuffer::from_buffer(bytes);
-    let mut cloud = PointCloud::from_buffer(&mut Decoder::new(), &mut buffer)
-        .map_err(|status| CodecError::Decoder(status.to_string()))?;
+    let cloud = PointCloud::decode(bytes).map_err(|e| CodecError::Decoder(e.to_string()))?;
     check_consistent(&cloud, &info, &layout)?;
 
-    let n = info.num_points;
-    let mut points_m = Vec::with_capacity(n as usize);
-    for i in 0..n {
-        let mut p = [0f32; 3];
-        cloud.get_point(layout.position, i, &mut p);
-        if !p.iter().all(|c| c.is_finite()) {
-            return Err(CodecError::NonFinitePoint { index: i as usize });
-        }
-        points_m.push(p);
+    let points_m = cloud
+        .read::<f32, 3>(layout.position)
+        .map_err(|e| CodecError::Decoder(e.to_string()))?;
+    if let Some(index) = points_m
+        .iter()
+        .position(|p| !p.iter().all(|c| c.is_finite()))
+    {
+        return Err(CodecError::NonFinitePoint { index });
     }
-    let colours = layout.colour.map(|(id, components)| {
-        let mut out = Vec::with_capacity(n as usize);
-        for i in 0..n {
-            let mut c = [0u8; 4];
-            cloud.get_point(id, i, &mut c[..usize::from(components)]);
-            out.push([c[0], c[1], c[2]]);
-        }
-        out
-    });
+    let colours = match layout.colour {
+        None => None,
+        Some((id, 3)) => Some(
+            cloud
+                .read::<u8, 3>(id)
+                .map_err(|e| CodecError::Decoder(e.to_string()))?,
+        ),
+        Some((id, _)) => Some(
+            cloud
+                .read::<u8, 4>(id)
+                .map_err(|e| CodecError::Decoder(e.to_string()))?
+                .into_iter()
+                .map(|[r, g, b, _]| [r, g, b])
+                .collect(),
+        ),
+    };
     Ok(DecodedCloud {
         points_m,
         colours,
@@ -222,22 +205,21 @@ pub fn decode_with_limits(bytes: &[u8], limits: &DecodeLimits) -> Result<Decoded
     })
 }
 
-/// Which attributes to read, by the unique ids draco-rs looks them up with.
+/// Which attributes to read, by Draco attribute id (their index in the stream).
 struct Layout {
-    position_index: usize,
-    position: AttrId,
-    colour: Option<(AttrId, u8)>,
+    position: usize,
+    colour: Option<(usize, u8)>,
 }
 
 impl Layout {
     fn from_info(info: &StreamInfo) -> Result<Self, CodecError> {
         let positions = info.ids_of_type(ATTR_POSITION);
-        let &[position_index] = positions.as_slice() else {
+        let &[position] = positions.as_slice() else {
             return Err(CodecError::PositionCount {
                 count: positions.len(),
             });
         };
-        let p = info.attributes[position_index];
+        let p = info.attributes[position];
         if p.data_type != DT_FLOAT32 || p.num_components != 3 {
             return Err(CodecError::UnsupportedAttribute {
                 attribute: "position",
@@ -249,28 +231,20 @@ impl Layout {
         let colour = info
             .attributes
             .iter()
-            .find(|a| {
+            .enumerate()
+            .find(|(_, a)| {
                 a.attribute_type == ATTR_COLOR
                     && a.data_type == DT_UINT8
                     && matches!(a.num_components, 3 | 4)
             })
-            .map(|a| (attr_id(a.unique_id), a.num_components));
-        Ok(Self {
-            position_index,
-            position: attr_id(p.unique_id),
-            colour,
-        })
+            .map(|(id, a)| (id, a.num_components));
+        Ok(Self { position, colour })
     }
 }
 
-/// draco-rs carries unique ids as `i32` and converts back with `as u32`: a bit-for-bit
-/// round trip.
-fn attr_id(unique_id: u32) -> AttrId {
-    AttrId(unique_id as i32)
-}
-
-/// Checks that Draco's decoded cloud is the one the descriptors describe, so that every
-/// `get_point` below reads an existing attribute of the layout we checked.
+/// Checks that Draco's decoded cloud is the one the descriptors describe (point count, and
+/// each attribute's type, data type, component count and unique id, in order), so that the
+/// reads above take the attributes of the layout we checked.
 fn check_consistent(
     cloud: &PointCloud,
     info: &StreamInfo,
@@ -281,26 +255,34 @@ fn check_consistent(
             reason: "point count",
         });
     }
-    let inner = cloud.get_inner();
-    let num_attributes = usize::try_from(inner.num_attributes()).unwrap_or(usize::MAX);
-    if num_attributes != info.attributes.len() {
+    let decoded = cloud.attributes();
+    if decoded.len() != info.attributes.len() {
         return Err(CodecError::Inconsistent {
             reason: "attribute count",
         });
     }
-    for (index, a) in info.attributes.iter().enumerate() {
-        let found = inner.GetAttributeIdByUniqueId(a.unique_id);
-        if usize::try_from(found).ok() != Some(index) {
+    for (d, a) in decoded.iter().zip(&info.attributes) {
+        if d.unique_id != a.unique_id {
             return Err(CodecError::Inconsistent {
                 reason: "attribute unique ids",
             });
         }
+        if d.attribute_type != i32::from(a.attribute_type)
+            || d.data_type != i32::from(a.data_type)
+            || d.num_components != i32::from(a.num_components)
+        {
+            return Err(CodecError::Inconsistent {
+                reason: "attribute layout",
+            });
+        }
     }
-    if cloud.num_named_attributes(GeometryAttribute_Type::POSITION) != 1
-        || cloud
-            .get_named_attribute_id(GeometryAttribute_Type::POSITION, 0)
-            .map(|id| id.0 as usize)
-            != Some(layout.position_index)
+    let positions = decoded
+        .iter()
+        .filter(|d| d.attribute_type == teleecho_draco::ATTRIBUTE_POSITION)
+        .count();
+    if positions != 1
+        || decoded.get(layout.position).map(|d| d.attribute_type)
+            != Some(teleecho_draco::ATTRIBUTE_POSITION)
     {
         return Err(CodecError::Inconsistent {
             reason: "position attribute",
