@@ -21,7 +21,7 @@ import subprocess
 import sys
 
 FLOOR = {
-    "teleecho-protocol", "teleecho-link", "teleecho-dataplane", "teleecho-cloud",
+    "teleecho-protocol", "teleecho-link", "teleecho-dataplane", "teleecho-cloud", "teleecho-draco",
     "teleecho-geometry", "teleecho-robot-model", "teleecho-body",
 }
 CONSOLE = {"teleecho-master-core", "teleecho-viewport", "teleecho-haptic", "teleecho-console"}

@@ -97,9 +97,20 @@ fn wait_until(
     }
 }
 
+/// Frames drawn after an input, enough for egui to handle the event and lay out what it
+/// opened (a window takes a sizing pass). A fixed count, not `Harness::run`: the backend
+/// publishes snapshots while the test runs, so the UI never settles and `run` would fail
+/// whenever a snapshot lands mid-way.
+const FRAMES_PER_INPUT: usize = 4;
+
+/// Draws [`FRAMES_PER_INPUT`] frames.
+fn frames(h: &mut Harness<'static, ConsoleApp>) {
+    h.run_steps(FRAMES_PER_INPUT);
+}
+
 fn click(h: &mut Harness<'static, ConsoleApp>, label: &str) {
     h.get_by_label(label).click();
-    h.run();
+    frames(h);
 }
 
 /// Sends a command past the UI, as any sender could.
@@ -160,14 +171,14 @@ fn target_status(view: &Snapshot, name: &str) -> Option<TargetStatus> {
 #[test]
 fn without_a_session_the_stops_are_there_and_the_keys_issue_them() {
     let mut h = harness(app(None));
-    h.run();
+    frames(&mut h);
     h.get_by_label(ESTOP);
     h.get_by_label(ABORT);
     click(&mut h, ESTOP);
     h.key_press(egui::Key::F12);
-    h.run();
+    frames(&mut h);
     h.key_press(egui::Key::Escape);
-    h.run();
+    frames(&mut h);
     wait_until(
         &mut h,
         "the stops in the log",
@@ -190,14 +201,14 @@ fn without_a_session_the_stops_are_there_and_the_keys_issue_them() {
 #[test]
 fn a_bad_address_in_the_connect_form_is_refused_in_the_form() {
     let mut h = harness(app(None));
-    h.run();
+    frames(&mut h);
     click(&mut h, "Session");
     click(&mut h, "Connect to an ambulance…");
     let address = h.get_by_label("Address");
     address.focus();
-    h.run();
+    frames(&mut h);
     h.get_by_label("Address").type_text(" not-an-address");
-    h.run();
+    frames(&mut h);
     click(&mut h, "Connect");
     assert!(h.query_by_label_contains("is not an address").is_some());
     assert_eq!(h.state().view().connection.phase, Phase::Disconnected);
@@ -211,7 +222,7 @@ fn the_operator_connects_approves_the_fit_plans_approves_watches_and_aborts() {
     loopback.breathing = false;
     loopback.seed = Some(3);
     let mut h = harness(app(Some(loopback)));
-    h.run();
+    frames(&mut h);
 
     // Connect in loopback from the menu.
     click(&mut h, "Session");
@@ -433,7 +444,7 @@ fn the_operator_connects_to_a_remote_ambulance_by_address_and_certificates_and_l
     );
 
     let mut h = harness(app(None));
-    h.run();
+    frames(&mut h);
     click(&mut h, "Session");
     click(&mut h, "Connect to an ambulance…");
     for (field, value) in [
@@ -442,11 +453,11 @@ fn the_operator_connects_to_a_remote_ambulance_by_address_and_certificates_and_l
         ("Zenoh endpoints", zenoh.as_str()),
     ] {
         h.get_by_label(field).focus();
-        h.run();
+        frames(&mut h);
         h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
         h.key_press(egui::Key::Backspace);
         h.get_by_label(field).type_text(value);
-        h.run();
+        frames(&mut h);
     }
     list_and_find(&mut h, "Find ambulances", "ambulance-1");
     click(&mut h, "Connect");
@@ -465,7 +476,7 @@ fn the_operator_connects_to_a_remote_ambulance_by_address_and_certificates_and_l
 #[test]
 fn a_connection_cancelled_while_it_is_made_is_closed_when_it_answers() {
     let mut h = harness(app(None));
-    h.run();
+    frames(&mut h);
     let start = |port: u16| {
         let mut request = LoopbackRequest::new(format!("tcp/127.0.0.1:{port}"));
         request.breathing = false;
