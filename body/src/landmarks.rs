@@ -86,9 +86,9 @@ pub struct Landmarks {
     pub shoulder_left_m: Point3<f64>,
     /// Tip of the right shoulder.
     pub shoulder_right_m: Point3<f64>,
-    /// Left side of the rib cage at the xiphoid level.
+    /// Left side of the rib cage at the xiphoid level (mid-axillary line).
     pub chest_left_m: Point3<f64>,
-    /// Right side of the rib cage at the xiphoid level.
+    /// Right side of the rib cage at the xiphoid level (mid-axillary line).
     pub chest_right_m: Point3<f64>,
     /// Left side of the trunk at the navel level.
     pub waist_left_m: Point3<f64>,
@@ -128,6 +128,25 @@ pub(crate) fn torso_centre(
 }
 
 impl Landmarks {
+    /// All twelve points with their names (the console's target rules refer to them by
+    /// these names).
+    pub fn named(&self) -> [(&'static str, Point3<f64>); 12] {
+        [
+            ("sternal_notch", self.sternal_notch_m),
+            ("xiphoid", self.xiphoid_m),
+            ("navel", self.navel_m),
+            ("pubic_symphysis", self.pubic_symphysis_m),
+            ("shoulder_left", self.shoulder_left_m),
+            ("shoulder_right", self.shoulder_right_m),
+            ("chest_left", self.chest_left_m),
+            ("chest_right", self.chest_right_m),
+            ("waist_left", self.waist_left_m),
+            ("waist_right", self.waist_right_m),
+            ("hip_left", self.hip_left_m),
+            ("hip_right", self.hip_right_m),
+        ]
+    }
+
     /// The landmarks of a body with the MakeHuman body topology (a synthesised body, or
     /// one loaded from an OBJ written from one), posed or not.
     pub fn from_mesh(mesh: &BodyMesh) -> Result<Landmarks, BodyError> {
@@ -160,23 +179,6 @@ impl Landmarks {
             }
         }
         Ok(l)
-    }
-
-    fn named(&self) -> [(&'static str, Point3<f64>); 12] {
-        [
-            ("sternal_notch", self.sternal_notch_m),
-            ("xiphoid", self.xiphoid_m),
-            ("navel", self.navel_m),
-            ("pubic_symphysis", self.pubic_symphysis_m),
-            ("shoulder_left", self.shoulder_left_m),
-            ("shoulder_right", self.shoulder_right_m),
-            ("chest_left", self.chest_left_m),
-            ("chest_right", self.chest_right_m),
-            ("waist_left", self.waist_left_m),
-            ("waist_right", self.waist_right_m),
-            ("hip_left", self.hip_left_m),
-            ("hip_right", self.hip_right_m),
-        ]
     }
 
     /// These landmarks moved with the body by `pose`.

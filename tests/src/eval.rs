@@ -21,6 +21,42 @@ pub struct EvalModel {
     pub source: String,
 }
 
+/// A torso crop of a MakeHuman-topology body: the vertices its landmarks place in a torso
+/// region (neck to pubis, arms off) and the triangles among them.
+pub struct TorsoCrop {
+    /// Body vertex index of each kept vertex, in order.
+    pub body_index: Vec<u32>,
+    /// The triangles whose corners are all kept, renumbered into `body_index`.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// The torso crop of `body` (the models here are cropped on the average body).
+pub fn torso_crop(body: &BodyMesh) -> TorsoCrop {
+    let landmarks = Landmarks::from_mesh(body).unwrap();
+    let keep: Vec<bool> = body
+        .vertices_m
+        .iter()
+        .map(|v| landmarks.region(v.x, v.y) != TissueRegion::Other)
+        .collect();
+    let body_index: Vec<u32> = (0..keep.len() as u32)
+        .filter(|&i| keep[i as usize])
+        .collect();
+    let mut new_index = vec![u32::MAX; keep.len()];
+    for (k, &i) in body_index.iter().enumerate() {
+        new_index[i as usize] = k as u32;
+    }
+    let triangles = body
+        .triangles
+        .iter()
+        .filter(|t| t.iter().all(|&i| keep[i as usize]))
+        .map(|t| t.map(|i| new_index[i as usize]))
+        .collect();
+    TorsoCrop {
+        body_index,
+        triangles,
+    }
+}
+
 /// The shipped model if it decodes, else one built here over 72 synthesised bodies
 /// (gender 0/1, age 15/25/60 years, weight 0.2/0.5/0.9, muscle 0.2/0.8, height 0.3/0.7),
 /// cropped to the torso (neck to pubis, arms off) on the average body, the default share of the
@@ -55,26 +91,10 @@ pub fn eval_model() -> EvalModel {
             };
         }
     }
-    let average = synthesize(&BodyParams::default()).unwrap();
-    let landmarks = Landmarks::from_mesh(&average).unwrap();
-    let keep: Vec<bool> = average
-        .vertices_m
-        .iter()
-        .map(|v| landmarks.region(v.x, v.y) != TissueRegion::Other)
-        .collect();
-    let body_index: Vec<u32> = (0..keep.len() as u32)
-        .filter(|&i| keep[i as usize])
-        .collect();
-    let mut new_index = vec![u32::MAX; keep.len()];
-    for (k, &i) in body_index.iter().enumerate() {
-        new_index[i as usize] = k as u32;
-    }
-    let triangles: Vec<[u32; 3]> = average
-        .triangles
-        .iter()
-        .filter(|t| t.iter().all(|&i| keep[i as usize]))
-        .map(|t| t.map(|i| new_index[i as usize]))
-        .collect();
+    let TorsoCrop {
+        body_index,
+        triangles,
+    } = torso_crop(&synthesize(&BodyParams::default()).unwrap());
     let mut shapes = Vec::new();
     for gender in [0.0, 1.0] {
         for age in [0.277, 0.5, 0.75] {

@@ -11,13 +11,15 @@
 use std::sync::{Arc, OnceLock};
 
 use nalgebra::{Isometry3, Point3};
-use teleecho_body::{BodyMesh, BodyParams, Landmarks, PatientPose, TissueRegion, synthesize};
+use teleecho_body::{BodyMesh, BodyParams, Landmarks, PatientPose, synthesize};
 use teleecho_geometry::fit_rigid_weighted;
 
 use teleecho_master_core::fit::*;
 use teleecho_master_core::plan::ObstacleSet;
 use teleecho_master_core::shape::{BuildOptions, ShapeModel, build_model};
 use teleecho_slave_core::robot::surface::HeightField;
+use teleecho_testkit::bodies::params;
+use teleecho_tests::eval::{TorsoCrop, torso_crop};
 
 /// The simulated ambulance's `robot_base_from_bed` (docs/frames.md).
 fn robot_base_from_bed() -> Isometry3<f64> {
@@ -30,49 +32,15 @@ struct TestModel {
     body_index: Vec<u32>,
 }
 
-fn params(
-    gender: f64,
-    age: f64,
-    muscle: f64,
-    weight: f64,
-    height: f64,
-    proportions: f64,
-) -> BodyParams {
-    BodyParams {
-        gender,
-        age,
-        muscle,
-        weight,
-        height,
-        proportions,
-    }
-}
-
 /// Torso vertices (neck to pubis, arms off) chosen on the average body, and a model over
 /// 16 bodies.
 fn test_model() -> &'static TestModel {
     static MODEL: OnceLock<TestModel> = OnceLock::new();
     MODEL.get_or_init(|| {
-        let average = synthesize(&BodyParams::default()).unwrap();
-        let landmarks = Landmarks::from_mesh(&average).unwrap();
-        let keep: Vec<bool> = average
-            .vertices_m
-            .iter()
-            .map(|v| landmarks.region(v.x, v.y) != TissueRegion::Other)
-            .collect();
-        let body_index: Vec<u32> = (0..keep.len() as u32)
-            .filter(|&i| keep[i as usize])
-            .collect();
-        let mut new_index = vec![u32::MAX; keep.len()];
-        for (k, &i) in body_index.iter().enumerate() {
-            new_index[i as usize] = k as u32;
-        }
-        let triangles: Vec<[u32; 3]> = average
-            .triangles
-            .iter()
-            .filter(|t| t.iter().all(|&i| keep[i as usize]))
-            .map(|t| t.map(|i| new_index[i as usize]))
-            .collect();
+        let TorsoCrop {
+            body_index,
+            triangles,
+        } = torso_crop(&synthesize(&BodyParams::default()).unwrap());
         let mut shapes = Vec::new();
         for gender in [0.0, 1.0] {
             for weight in [0.3, 0.8] {

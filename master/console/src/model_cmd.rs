@@ -17,8 +17,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use nalgebra::{Isometry3, Point3};
 use teleecho_body::{BodyMesh, Landmarks, load_obj, synthesize_with_local};
 use teleecho_master_core::shape::{
-    AnatomicalLandmarks, BuildOptions, BuildProgress, Provenance, TorsoModel, build_model, decode,
-    encode, place_exam_targets,
+    BuildOptions, BuildProgress, Provenance, TorsoModel, build_model, decode, encode,
+    place_exam_targets,
 };
 
 pub use population::{BodySample, CROP_RULE, TorsoCrop, sample_population, torso_crop};
@@ -251,10 +251,7 @@ fn meshes(dir: &Path) -> anyhow::Result<Training> {
 }
 
 /// The mean of every body's landmarks, each moved into the model frame with its body.
-fn mean_anatomy(
-    landmarks: &[Landmarks],
-    model_from_shape: &[Isometry3<f64>],
-) -> AnatomicalLandmarks {
+fn mean_anatomy(landmarks: &[Landmarks], model_from_shape: &[Isometry3<f64>]) -> Landmarks {
     let k = landmarks.len().max(1) as f64;
     let avg = |f: &dyn Fn(&Landmarks) -> Point3<f64>| {
         let sum = landmarks
@@ -265,7 +262,7 @@ fn mean_anatomy(
             });
         Point3::from(sum / k)
     };
-    AnatomicalLandmarks {
+    Landmarks {
         sternal_notch_m: avg(&|l| l.sternal_notch_m),
         xiphoid_m: avg(&|l| l.xiphoid_m),
         navel_m: avg(&|l| l.navel_m),

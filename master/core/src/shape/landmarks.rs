@@ -253,58 +253,6 @@ fn barycentric_point(corners: [Point3<f64>; 3], w: [f64; 3]) -> Option<Point3<f6
     p.coords.iter().all(|c| c.is_finite()).then_some(p)
 }
 
-/// The anatomical landmarks of one shape (for targets: of the mean shape), model frame,
-/// metres: the points `teleecho_body::Landmarks` finds on a MakeHuman body (see
-/// its table of vertices), given here as plain points so this crate stays free of the
-/// simulator. "Left" is the patient's left (+x).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AnatomicalLandmarks {
-    /// Top of the sternum (jugular notch).
-    pub sternal_notch_m: Point3<f64>,
-    /// Lower end of the sternum.
-    pub xiphoid_m: Point3<f64>,
-    /// Umbilicus.
-    pub navel_m: Point3<f64>,
-    /// Skin over the pubic symphysis.
-    pub pubic_symphysis_m: Point3<f64>,
-    /// Tip of the left shoulder.
-    pub shoulder_left_m: Point3<f64>,
-    /// Tip of the right shoulder.
-    pub shoulder_right_m: Point3<f64>,
-    /// Left side of the rib cage at the xiphoid level (mid-axillary line).
-    pub chest_left_m: Point3<f64>,
-    /// Right side of the rib cage at the xiphoid level (mid-axillary line).
-    pub chest_right_m: Point3<f64>,
-    /// Left side of the trunk at the navel level.
-    pub waist_left_m: Point3<f64>,
-    /// Right side of the trunk at the navel level.
-    pub waist_right_m: Point3<f64>,
-    /// Left hip (greater trochanter).
-    pub hip_left_m: Point3<f64>,
-    /// Right hip (greater trochanter).
-    pub hip_right_m: Point3<f64>,
-}
-
-impl AnatomicalLandmarks {
-    /// All twelve points with their names.
-    pub fn named(&self) -> [(&'static str, Point3<f64>); 12] {
-        [
-            ("sternal_notch", self.sternal_notch_m),
-            ("xiphoid", self.xiphoid_m),
-            ("navel", self.navel_m),
-            ("pubic_symphysis", self.pubic_symphysis_m),
-            ("shoulder_left", self.shoulder_left_m),
-            ("shoulder_right", self.shoulder_right_m),
-            ("chest_left", self.chest_left_m),
-            ("chest_right", self.chest_right_m),
-            ("waist_left", self.waist_left_m),
-            ("waist_right", self.waist_right_m),
-            ("hip_left", self.hip_left_m),
-            ("hip_right", self.hip_right_m),
-        ]
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -24,9 +24,7 @@ pub use build::{
 pub use file::{
     FORMAT_VERSION, FileError, MAGIC, Provenance, TorsoModel, decode, encode, validate,
 };
-pub use landmarks::{
-    AnatomicalLandmarks, LandmarkError, ModelLandmark, OrientationPrior, Protocol, ResolvedLandmark,
-};
+pub use landmarks::{LandmarkError, ModelLandmark, OrientationPrior, Protocol, ResolvedLandmark};
 pub use model::{ShapeError, ShapeModel};
 pub use procrustes::{Procrustes, ProcrustesError, ProcrustesOptions, generalized_procrustes};
 pub use shipped::{SHIPPED_MODEL_BYTES, shipped_model};

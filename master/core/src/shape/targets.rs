@@ -36,11 +36,10 @@
 //! | `cardiac_a4c` | cardiac | apical four-chamber: the apex, 5th intercostal space lateral to the mid-clavicular line: xiphoid level, `0.55 W` left, from above |
 
 use nalgebra::{Point3, Vector3};
+use teleecho_body::Landmarks;
 use teleecho_geometry::line_triangle;
 
-use super::landmarks::{
-    AnatomicalLandmarks, LandmarkError, ModelLandmark, OrientationPrior, Protocol,
-};
+use super::landmarks::{LandmarkError, ModelLandmark, OrientationPrior, Protocol};
 
 /// Where a ray starts from the target's line: far enough to be outside any torso, metres.
 const OUTSIDE_M: f64 = 2.0;
@@ -85,7 +84,7 @@ struct Rule {
 }
 
 /// The rules for a body with these landmarks (see the module documentation).
-fn rules(a: &AnatomicalLandmarks) -> Result<Vec<Rule>, LandmarkError> {
+fn rules(a: &Landmarks) -> Result<Vec<Rule>, LandmarkError> {
     if !a
         .named()
         .iter()
@@ -241,7 +240,7 @@ pub fn place_exam_targets(
     mean_m: &[Point3<f64>],
     triangles: &[[u32; 3]],
     original_index: &[u32],
-    anatomy: &AnatomicalLandmarks,
+    anatomy: &Landmarks,
 ) -> Result<Vec<ModelLandmark>, LandmarkError> {
     if original_index.len() != mean_m.len() {
         return Err(LandmarkError::PointCount {
@@ -408,9 +407,9 @@ mod tests {
         (points, triangles)
     }
 
-    fn anatomy() -> AnatomicalLandmarks {
+    fn anatomy() -> Landmarks {
         let p = Point3::new;
-        AnatomicalLandmarks {
+        Landmarks {
             sternal_notch_m: p(0.0, 0.28, 0.15),
             xiphoid_m: p(0.0, 0.1, 0.2),
             navel_m: p(0.0, -0.1, 0.2),
