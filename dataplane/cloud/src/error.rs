@@ -216,4 +216,7 @@ pub enum MetaError {
     /// The codec section is out of range.
     #[error("invalid codec metadata: {0}")]
     InvalidCodec(&'static str),
+    /// The quality or budget section is out of range (the field named).
+    #[error("invalid quality metadata: {0}")]
+    InvalidQuality(&'static str),
 }

@@ -31,6 +31,7 @@ mod error;
 mod meta;
 pub mod metrics;
 mod params;
+mod quality;
 mod registration;
 pub mod sweep;
 
@@ -45,5 +46,6 @@ pub use params::{
     DracoParams, MAX_POINTS, MAX_QUANTISATION_BITS, MIN_QUANTISATION_BITS, SEQUENTIAL_SPEED,
     cube_extent_m, quantisation_bits_for, step_for_bits,
 };
+pub use quality::{CloudQuality, UplinkBudgetMeta};
 pub use registration::{CameraRegistration, REGISTRATION_REPORT_VERSION, RegistrationReport};
 pub use sweep::{SweepRow, sweep};

@@ -20,12 +20,17 @@
 //! `publish_time_unix_ns` is wall-clock time at publication.
 //! Every camera in `camera_ids` has exactly one pose `robot_base_from_camera`, which maps
 //! points in that camera's frame into `robot_base` (rotation as a unit quaternion, x y z w).
+//!
+//! Two optional sections were added within version 1, `quality` (points, voxel, precision,
+//! region) and `budget` (the uplink budget's state): see [`CloudQuality`] and
+//! [`UplinkBudgetMeta`]. They are left out when absent and ignored by older readers.
 
 use serde::{Deserialize, Serialize};
 
 use crate::codec::EncodedCloud;
 use crate::error::MetaError;
 use crate::params::{MAX_POINTS, MAX_QUANTISATION_BITS, MIN_QUANTISATION_BITS};
+use crate::quality::{CloudQuality, UplinkBudgetMeta};
 
 /// The metadata version this build writes and reads.
 pub const FRAME_META_VERSION: u32 = 1;
@@ -56,6 +61,13 @@ pub struct FrameMeta {
     pub codec: CodecMeta,
     /// Frame the points are expressed in.
     pub frame: CloudFrame,
+    /// What the cloud is worth (points, voxel, precision, region); absent from older
+    /// agents.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quality: Option<CloudQuality>,
+    /// The uplink budget's state; absent when the agent holds none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget: Option<UplinkBudgetMeta>,
 }
 
 /// `robot_base_from_camera` for one camera: `p_in_base = R * p_in_camera + t`.
@@ -176,6 +188,12 @@ impl FrameMeta {
             return Err(MetaError::NegativeTime(self.capture_time_s));
         }
         self.validate_cameras()?;
+        if let Some(quality) = &self.quality {
+            quality.validate()?;
+        }
+        if let Some(budget) = &self.budget {
+            budget.validate()?;
+        }
         validate_codec(&self.codec)
     }
 

@@ -8,7 +8,10 @@
 
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use teleecho_cloud::{CameraPose, CloudFrame, CodecMeta, CodecName, FrameMeta, MetaError};
+use teleecho_cloud::{
+    CameraPose, CloudFrame, CloudQuality, CodecMeta, CodecName, FrameMeta, MetaError,
+    UplinkBudgetMeta,
+};
 
 fn sample() -> FrameMeta {
     let h = std::f64::consts::FRAC_1_SQRT_2;
@@ -40,6 +43,21 @@ fn sample() -> FrameMeta {
             has_colour: true,
         },
         frame: CloudFrame::RobotBase,
+        quality: Some(CloudQuality {
+            points: 30_000,
+            voxel_m: 0.0121,
+            precision_m: 0.0013,
+            region_half_extent_m: [0.4, 0.55, 0.2],
+            level: 2,
+        }),
+        budget: Some(UplinkBudgetMeta {
+            budget_bit_per_s: 2e6,
+            measured_bit_per_s: 1.81e6,
+            cloud_target_bit_per_s: 1.42e6,
+            level: 2,
+            levels: 18,
+            frames_held: 3,
+        }),
     }
 }
 
@@ -54,6 +72,28 @@ fn round_trip_is_exact_and_matches_the_documented_shape() {
     assert_eq!(value["codec"]["name"], "draco");
     assert_eq!(value["robot_base_from_camera"][1]["camera_id"], "side_left");
     assert_eq!(value["publish_time_unix_ns"], 1_700_000_000_123_456_789u64);
+}
+
+#[test]
+fn quality_and_budget_sections_are_optional() {
+    let value: serde_json::Value =
+        serde_json::from_slice(&sample().to_json_bytes().unwrap()).unwrap();
+    assert_eq!(value["quality"]["voxel_m"], 0.0121);
+    assert_eq!(value["budget"]["budget_bit_per_s"], 2e6);
+    // A frame from an agent without them (as before they were added) parses, and a frame
+    // without them is written without them.
+    let mut old = value.clone();
+    let fields = old.as_object_mut().unwrap();
+    fields.remove("quality");
+    fields.remove("budget");
+    let parsed = FrameMeta::from_json_bytes(&serde_json::to_vec(&old).unwrap()).unwrap();
+    assert_eq!(
+        (parsed.quality.as_ref(), parsed.budget.as_ref()),
+        (None, None)
+    );
+    let written: serde_json::Value =
+        serde_json::from_slice(&parsed.to_json_bytes().unwrap()).unwrap();
+    assert_eq!(written, old);
 }
 
 #[test]
@@ -114,6 +154,26 @@ fn invalid_values_are_refused_both_ways() {
         ("bits", Box::new(|m| m.codec.quantisation_bits = 31)),
         ("step", Box::new(|m| m.codec.step_m = 0.0)),
         ("speed", Box::new(|m| m.codec.encode_speed = 11)),
+        (
+            "zero voxel",
+            Box::new(|m| m.quality.as_mut().unwrap().voxel_m = 0.0),
+        ),
+        (
+            "negative precision",
+            Box::new(|m| m.quality.as_mut().unwrap().precision_m = -0.001),
+        ),
+        (
+            "nan region",
+            Box::new(|m| m.quality.as_mut().unwrap().region_half_extent_m[1] = f64::NAN),
+        ),
+        (
+            "inf budget",
+            Box::new(|m| m.budget.as_mut().unwrap().budget_bit_per_s = f64::INFINITY),
+        ),
+        (
+            "level past the ladder",
+            Box::new(|m| m.budget.as_mut().unwrap().level = 18),
+        ),
     ];
     let good: serde_json::Value =
         serde_json::from_slice(&sample().to_json_bytes().unwrap()).unwrap();
