@@ -19,6 +19,7 @@ use crate::cloud_stream::{CloudStream, ZenohCloudSink, serve_registration};
 use crate::core_task::{RobotSide, accept_loop, run_core};
 use crate::data_plane::DataPlane;
 use crate::robot_loop::{OUTBOX, RobotLoop, Telemetry};
+use crate::uplink::UplinkBudget;
 
 /// Inputs queued from all connections to the core task.
 const CORE_QUEUE: usize = 1024;
@@ -59,6 +60,7 @@ impl std::fmt::Debug for AgentOptions {
 pub struct AgentHandle {
     local_addr: SocketAddr,
     loop_stats: Arc<crate::loop_stats::LoopStats>,
+    uplink_budget: Option<UplinkBudget>,
     exec: broadcast::Sender<ExecRequest>,
     shutdown: watch::Sender<bool>,
     task: JoinHandle<()>,
@@ -73,6 +75,12 @@ impl AgentHandle {
     /// The robot loop's timing statistics (tick lateness, work time, missed deadlines).
     pub fn loop_stats(&self) -> Arc<crate::loop_stats::LoopStats> {
         Arc::clone(&self.loop_stats)
+    }
+
+    /// The uplink budget's handle, to change the budget at run time and read its state
+    /// (`None` without a cloud stream or with fixed cloud settings).
+    pub fn uplink_budget(&self) -> Option<UplinkBudget> {
+        self.uplink_budget.clone()
     }
 
     /// Every request the core hands to the robot loop from now on (for monitoring and tests).
@@ -146,10 +154,24 @@ impl Agent {
             }
             None => (None, None, None),
         };
+        let mut uplink_budget = None;
         let cloud_stream = match (cloud_sink, &options.cloud, cameras) {
             (Some((sink, session, registration_key)), Some(settings), Some(rig)) => {
                 let perception = settings.perception(rig, &model.bed_from_robot_base, epoch)?;
-                let stream = CloudStream::spawn(perception, Box::new(sink))?;
+                let telemetry_bytes = telemetry.as_ref().map(|t| t.feed.published_bytes());
+                let governor =
+                    match settings.governor(telemetry_bytes, perception.seconds_since_epoch())? {
+                        Some((handle, governor)) => {
+                            info!(
+                                budget_mbit_per_s = handle.bit_per_s() / 1e6,
+                                "uplink budget"
+                            );
+                            uplink_budget = Some(handle);
+                            Some(governor)
+                        }
+                        None => None,
+                    };
+                let stream = CloudStream::spawn(perception, Box::new(sink), governor)?;
                 serve_registration(&session, registration_key, stream.registration()).await?;
                 Some(stream)
             }
@@ -188,6 +210,7 @@ impl Agent {
         Ok(AgentHandle {
             local_addr,
             loop_stats,
+            uplink_budget,
             exec,
             shutdown,
             task,

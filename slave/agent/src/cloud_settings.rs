@@ -10,8 +10,11 @@ use teleecho_slave_core::CameraRig;
 use teleecho_slave_core::perception::registration::DEFAULT_MAX_RESIDUAL_M;
 use teleecho_slave_core::perception::{CameraDriver, CropBox, VoxelOrder};
 
+use crate::budget::BudgetConfig;
+use crate::data_plane::PublishedBytes;
 use crate::perception::{Perception, PerceptionSettings};
 use crate::threaded_camera::ThreadedCamera;
+use crate::uplink::{UplinkBudget, UplinkError, UplinkGovernor};
 
 /// Default voxel edge: about one point in ten of the region survives on the default scene
 /// (9.6 %, as Zhang et al. downsample), which also keeps the stream under 5 Mbit/s at a
@@ -31,11 +34,15 @@ pub struct CloudSettings {
     pub roi_centre_in_bed_m: [f64; 3],
     /// The region of interest: half its size along the bed's axes, metres.
     pub roi_half_extent_m: [f64; 3],
+    /// The uplink budget the stream adapts to (its voxel, step and region coarsen from
+    /// the settings above, which are the finest it sends); `None`: fixed settings.
+    pub budget: Option<BudgetConfig>,
 }
 
 impl Default for CloudSettings {
     /// The torso region of the bed, 10 mm voxels sent row by row, 1 mm Draco quantisation
-    /// with the sequential coder, no colour.
+    /// with the sequential coder, no colour, held to the default uplink budget (6 Mbit/s
+    /// for cloud, video and telemetry together).
     fn default() -> CloudSettings {
         CloudSettings {
             voxel_m: DEFAULT_VOXEL_M,
@@ -49,11 +56,35 @@ impl Default for CloudSettings {
             // groin, the torso's lower edge, is in the cloud) to above the shoulders.
             roi_centre_in_bed_m: [0.0, 0.2, 0.215],
             roi_half_extent_m: [0.4, 0.55, 0.2],
+            budget: Some(BudgetConfig::default()),
         }
     }
 }
 
 impl CloudSettings {
+    /// The budget's run-time handle and the governor that holds the stream to it, starting
+    /// at `now_s` (`None` with fixed settings). `telemetry` counts the telemetry bytes
+    /// that share the uplink.
+    pub fn governor(
+        &self,
+        telemetry: Option<PublishedBytes>,
+        now_s: f64,
+    ) -> Result<Option<(UplinkBudget, UplinkGovernor)>, UplinkError> {
+        let Some(config) = &self.budget else {
+            return Ok(None);
+        };
+        let handle = UplinkBudget::new(config.budget_bit_per_s)?;
+        let governor = UplinkGovernor::new(
+            config,
+            self.voxel_m,
+            self.codec.precision_m,
+            handle.clone(),
+            telemetry,
+            now_s,
+        )?;
+        Ok(Some((handle, governor)))
+    }
+
     /// The region of interest as a crop box in the robot base frame.
     pub fn crop(&self, robot_base_from_bed: &Isometry3<f64>) -> CropBox {
         let [cx, cy, cz] = self.roi_centre_in_bed_m;

@@ -31,6 +31,7 @@ use teleecho_dataplane::CLOUD_PRIORITY;
 
 use crate::data_plane::DataPlaneError;
 use crate::perception::{CloudSink, EncodedFrame, Perception};
+use crate::uplink::UplinkGovernor;
 
 /// zenoh encoding of the cloud payload: bytes, schema `draco` (a plain Draco bitstream).
 pub fn cloud_encoding() -> Encoding {
@@ -84,6 +85,8 @@ pub struct StreamStats {
     pub last_bytes: AtomicU64,
     /// Whether every camera is co-registered.
     pub registered: AtomicBool,
+    /// Frames held back because they would have overrun the uplink budget.
+    pub held: AtomicU64,
 }
 
 /// The running stream.
@@ -198,14 +201,38 @@ pub async fn serve_registration(
     }))
 }
 
+/// Makes the next frame and publishes it, under the budget if there is one: the frame
+/// published, or `None` if the budget held it back.
+fn produce(
+    perception: &mut Perception,
+    sink: &mut (dyn CloudSink + Send),
+    governor: Option<&mut UplinkGovernor>,
+) -> Result<Option<EncodedFrame>, String> {
+    let Some(governor) = governor else {
+        let frame = perception.next_frame().map_err(|e| e.to_string())?;
+        return sink.publish(&frame).map(|()| Some(frame));
+    };
+    governor.before_frame(perception.seconds_since_epoch(), perception);
+    let mut frame = perception.next_frame().map_err(|e| e.to_string())?;
+    let now_s = perception.seconds_since_epoch();
+    let Some(bytes) = governor.admit(now_s, &mut frame) else {
+        return Ok(None);
+    };
+    sink.publish(&frame)?;
+    governor.published(now_s, bytes);
+    Ok(Some(frame))
+}
+
 /// Pause between start-up registration attempts while a marker is not found.
 const REGISTER_RETRY: Duration = Duration::from_millis(200);
 
 impl CloudStream {
-    /// Starts the `perception` thread.
+    /// Starts the `perception` thread; with a `governor`, each frame's quality is set by
+    /// the uplink budget and a frame that would overrun it is held back.
     pub fn spawn(
         mut perception: Perception,
         mut sink: Box<dyn CloudSink + Send>,
+        mut governor: Option<UplinkGovernor>,
     ) -> std::io::Result<CloudStream> {
         let stop = Arc::new(AtomicBool::new(false));
         let reregister = Arc::new(AtomicBool::new(true));
@@ -255,12 +282,11 @@ impl CloudStream {
                             }
                         }
                     }
-                    let result = perception
-                        .next_frame()
-                        .map_err(|e| e.to_string())
-                        .and_then(|frame| sink.publish(&frame).map(|()| frame));
-                    match result {
-                        Ok(frame) => {
+                    match produce(&mut perception, sink.as_mut(), governor.as_mut()) {
+                        Ok(None) => {
+                            t_stats.held.fetch_add(1, Ordering::Relaxed);
+                        }
+                        Ok(Some(frame)) => {
                             perception.mark_published();
                             t_stats.published.fetch_add(1, Ordering::Relaxed);
                             t_stats

@@ -146,14 +146,21 @@ impl DataPlane {
     /// publishers drop instead), but allocates the encoded payload: the robot loop uses a
     /// [`TelemetryFeed`] instead.
     pub async fn publish(&self, sample: &TelemetrySample) -> Result<(), DataPlaneError> {
+        self.publish_counted(sample).await.map(|_| ())
+    }
+
+    /// [`publish`](Self::publish), returning the payload's size in bytes.
+    async fn publish_counted(&self, sample: &TelemetrySample) -> Result<usize, DataPlaneError> {
         let (publisher, payload) = match sample {
             TelemetrySample::ProbePose(pose) => (&self.probe_pose, pose.encode_cdr()?),
             TelemetrySample::Wrench(wrench) => (&self.wrench, wrench.encode_cdr()?),
         };
+        let len = payload.len();
         publisher
             .put(payload)
             .await
-            .map_err(zenoh_error("put telemetry"))
+            .map_err(zenoh_error("put telemetry"))?;
+        Ok(len)
     }
 
     /// Moves the data plane into a tokio task fed by a queue of `capacity` samples
@@ -206,9 +213,10 @@ impl DataPlane {
                     Err(mpsc::error::TryRecvError::Empty) => break,
                     Err(mpsc::error::TryRecvError::Disconnected) => break 'run,
                 };
-                match self.publish(&sample).await {
-                    Ok(()) => {
+                match self.publish_counted(&sample).await {
+                    Ok(len) => {
                         counters.published.fetch_add(1, Ordering::Relaxed);
+                        counters.bytes.fetch_add(len as u64, Ordering::Relaxed);
                     }
                     Err(DataPlaneError::Encode(error)) => {
                         let n = counters.rejected.fetch_add(1, Ordering::Relaxed) + 1;
@@ -275,6 +283,7 @@ async fn declare_telemetry_publisher(
 #[derive(Debug, Default)]
 struct FeedCounters {
     published: AtomicU64,
+    bytes: AtomicU64,
     dropped: AtomicU64,
     rejected: AtomicU64,
     failed: AtomicU64,
@@ -330,9 +339,26 @@ impl TelemetryFeed {
         }
     }
 
+    /// A reader of the payload bytes put on zenoh so far, for the uplink budget (it does
+    /// not keep the publisher task alive as a feed does).
+    pub fn published_bytes(&self) -> PublishedBytes {
+        PublishedBytes(Arc::clone(&self.counters))
+    }
+
     /// Whether the publisher task has stopped (every later sample is dropped).
     pub fn is_closed(&self) -> bool {
         self.tx.is_closed()
+    }
+}
+
+/// The telemetry payload bytes put on zenoh so far (CDR, without zenoh's framing).
+#[derive(Debug, Clone)]
+pub struct PublishedBytes(Arc<FeedCounters>);
+
+impl PublishedBytes {
+    /// Bytes published since the feed was made.
+    pub fn total(&self) -> u64 {
+        self.0.bytes.load(Ordering::Relaxed)
     }
 }
 

@@ -10,6 +10,7 @@
 //! [`Hardware`]: teleecho_slave_core::Hardware
 
 mod agent;
+pub mod budget;
 mod cloud_settings;
 pub mod cloud_stream;
 mod connection;
@@ -20,6 +21,7 @@ pub mod perception;
 pub mod priority;
 pub mod robot_loop;
 pub mod threaded_camera;
+pub mod uplink;
 
 pub use agent::{Agent, AgentHandle, AgentOptions};
 pub use cloud_settings::{CloudSettings, DEFAULT_VOXEL_M};

@@ -7,13 +7,15 @@
 
 use std::time::{Duration, Instant};
 
-use teleecho_cloud::{CameraPose, CloudFrame, CodecMeta, DracoParams, FrameMeta};
+use teleecho_cloud::{CameraPose, CloudFrame, CloudQuality, CodecMeta, DracoParams, FrameMeta};
 use teleecho_link::clock;
 use teleecho_slave_core::perception::{
     CameraDriver, CameraError, CameraInfo, Cloud, CloudError, CropBox, MarkerSpec, Registration,
     RegistrationError, RgbdFrame, VoxelGrid, VoxelOrder, deproject_cropped, register_camera,
 };
 use thiserror::Error;
+
+use crate::budget::QualityLevel;
 
 /// How the pipeline turns frames into a cloud.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,6 +107,9 @@ pub struct Perception {
     infos: Vec<CameraInfo>,
     registrations: Vec<Option<Registration>>,
     settings: PerceptionSettings,
+    /// The region of interest as configured; a quality level narrows it from this.
+    configured_crop: CropBox,
+    level: u32,
     merged: Cloud,
     downsampled: Cloud,
     grid: VoxelGrid,
@@ -130,6 +135,8 @@ impl Perception {
             cameras,
             infos,
             registrations,
+            configured_crop: settings.crop,
+            level: 0,
             settings,
             merged: Cloud::default(),
             downsampled: Cloud::default(),
@@ -152,6 +159,18 @@ impl Perception {
     /// The settings in use.
     pub fn settings(&self) -> &PerceptionSettings {
         &self.settings
+    }
+
+    /// Codes the next frames at `quality` (level `level` of the uplink budget's ladder):
+    /// its voxel and step, the configured region narrowed across the bed by its width
+    /// scale (about the region's centre).
+    pub fn set_quality(&mut self, level: usize, quality: &QualityLevel) {
+        self.settings.voxel_m = quality.voxel_m;
+        self.settings.codec.precision_m = quality.precision_m;
+        let mut crop = self.configured_crop;
+        crop.half_extent_m.x *= quality.region_width_scale.clamp(0.0, 1.0);
+        self.settings.crop = crop;
+        self.level = u32::try_from(level).unwrap_or(u32::MAX);
     }
 
     /// The cameras' static facts.
@@ -276,6 +295,14 @@ impl Perception {
             robot_base_from_camera: poses,
             codec: CodecMeta::from_encoded(&encoded),
             frame: CloudFrame::RobotBase,
+            quality: Some(CloudQuality {
+                points: self.downsampled.len() as u64,
+                voxel_m: self.settings.voxel_m,
+                precision_m: self.settings.codec.precision_m,
+                region_half_extent_m: self.settings.crop.half_extent_m.into(),
+                level: self.level,
+            }),
+            budget: None,
         };
         meta.validate()?;
         let encode_s = seconds_since(t);

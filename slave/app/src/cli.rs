@@ -12,6 +12,7 @@ use teleecho_body::{Breathing, PatientPose};
 use teleecho_dataplane::DataPlaneOptions;
 use teleecho_link::{FleetFiles, LinkSettings, certified_peer};
 use teleecho_protocol::link::HeartbeatConfig;
+use teleecho_slave_agent::budget::{BudgetConfig, MBIT};
 use teleecho_slave_agent::{AgentOptions, CloudSettings};
 use teleecho_slave_core::robot::{ControllerConfig, RobotLimits};
 use teleecho_slave_core::{Envelope, SlaveConfig};
@@ -83,6 +84,11 @@ pub struct SlaveArgs {
     /// Send the cameras' colour with each point (about 14 more bits per point).
     #[arg(long)]
     pub cloud_colour: bool,
+    /// Uplink budget for everything the agent publishes on zenoh (cloud, video,
+    /// telemetry), megabits per second: the cloud's voxel, step and region coarsen from
+    /// the settings above to stay within it [default: 6].
+    #[arg(long, value_name = "MBIT_PER_S")]
+    pub uplink_budget_mbps: Option<f64>,
 }
 
 /// Tools.
@@ -127,6 +133,33 @@ pub enum BenchTarget {
         /// Send colours too.
         #[arg(long)]
         colour: bool,
+    },
+    /// The uplink budget on the simulated ambulance in virtual time: the real pipeline's
+    /// frames under a budget that steps down mid-stream (and back up), with the time to
+    /// adapt, the worst 1 s window against the budget and the steady state at each.
+    Budget {
+        /// Virtual time to stream, seconds.
+        #[arg(long, default_value_t = 36.0)]
+        seconds: f64,
+        /// The budget before the step, Mbit/s.
+        #[arg(long, default_value_t = 6.0)]
+        from_mbps: f64,
+        /// The budget after the step, Mbit/s.
+        #[arg(long, default_value_t = 2.0)]
+        to_mbps: f64,
+        /// When the budget steps down, seconds.
+        #[arg(long, default_value_t = 12.0)]
+        step_at_s: f64,
+        /// When it steps back up to `--from-mbps`, seconds (past `--seconds`: never).
+        #[arg(long, default_value_t = 26.0)]
+        rise_at_s: f64,
+        /// Patient: held-out body N (0-9) of the test bodies instead of the default adult.
+        #[arg(long, value_name = "N")]
+        body: Option<usize>,
+        /// Write the last frame's cloud at each budget as `budget_<mbps>.xyz` (metres,
+        /// robot base frame) into this directory.
+        #[arg(long, value_name = "DIR")]
+        dump: Option<PathBuf>,
     },
     /// Draco settings (quantisation bits 9-12, speeds, colour) on real frames.
     Draco {
@@ -318,6 +351,16 @@ impl SlaveArgs {
             cloud.codec.precision_m = mm * 1e-3;
         }
         cloud.codec.colour = self.cloud_colour;
+        if let Some(mbps) = self.uplink_budget_mbps {
+            anyhow::ensure!(
+                mbps.is_finite() && (0.1..=10_000.0).contains(&mbps),
+                "--uplink-budget-mbps {mbps} is outside 0.1 to 10000 Mbit/s"
+            );
+            cloud.budget = Some(BudgetConfig {
+                budget_bit_per_s: mbps * MBIT,
+                ..BudgetConfig::default()
+            });
+        }
         let stream = !self.no_cloud && data_plane.is_some();
         Ok(Resolved {
             hardware: HardwareChoice::Simulated {
