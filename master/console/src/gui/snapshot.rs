@@ -7,6 +7,7 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
 use nalgebra::Isometry3;
+use teleecho_cloud::{CloudQuality, UplinkBudgetMeta};
 use teleecho_master_core::StreamReport;
 use teleecho_master_core::plan::PlanSummary;
 use teleecho_master_core::shape::Protocol;
@@ -52,6 +53,10 @@ pub struct ConnectionView {
     pub peer_lost: bool,
     /// The point-cloud stream so far.
     pub stream: Option<StreamReport>,
+    /// The last frame's quality (points, voxel, step), from its metadata.
+    pub cloud_quality: Option<CloudQuality>,
+    /// The ambulance's uplink budget as of the last frame, from its metadata.
+    pub uplink_budget: Option<UplinkBudgetMeta>,
     /// Ambulances of the fleet seen online (liveliness), from the last listing.
     pub ambulances_seen: Vec<String>,
 }

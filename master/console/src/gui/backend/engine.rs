@@ -455,6 +455,8 @@ impl Engine {
 
     fn handle_frame(&mut self, frame: ReceivedCloud, report: StreamReport) {
         self.view.connection.stream = Some(report);
+        self.view.connection.cloud_quality = frame.meta.quality.clone();
+        self.view.connection.uplink_budget = frame.meta.budget.clone();
         let version = self.view.cloud.as_ref().map_or(0, |c| c.version) + 1;
         // One copy of the frame's points serves the view and the fit.
         let points_m = Arc::new(frame.cloud.points_m.clone());
