@@ -6,7 +6,9 @@
 //! * [`robot_loop`]: the real agent's 1 kHz thread with telemetry and a cloud-sized load.
 //! * [`cloud`]: the point-cloud stream end to end in real time.
 //! * [`draco`]: Draco settings on real frames.
+//! * [`budget`]: the uplink budget stepping down and up on virtual time.
 
+pub mod budget;
 pub mod cloud;
 pub mod controller;
 pub mod draco;
@@ -57,6 +59,26 @@ pub async fn run(target: BenchTarget, out: &mut impl Write) -> anyhow::Result<()
             options.codec.colour = colour;
             cloud::cloud(seconds, &options, out)
         }
+        BenchTarget::Budget {
+            seconds,
+            from_mbps,
+            to_mbps,
+            step_at_s,
+            rise_at_s,
+            body,
+            dump,
+        } => budget::budget(
+            &budget::BudgetBench {
+                seconds,
+                from_mbps,
+                to_mbps,
+                step_at_s,
+                rise_at_s,
+                body,
+                dump,
+            },
+            out,
+        ),
         BenchTarget::Draco { frames } => draco::draco(frames, &CloudSettings::default(), out),
     }
 }
