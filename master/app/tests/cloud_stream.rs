@@ -327,8 +327,9 @@ async fn a_console_that_stalls_resumes_on_the_newest_frame_and_the_agent_does_no
     let zenoh_endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let control = format!("127.0.0.1:{}", free_port());
     // The real agent process, its cloud made large (1 mm voxels, 0.1 mm quantisation,
-    // colour: about 350 kB a frame) so that frames piling up anywhere in it would show
-    // above the allocator's noise (about 2 MB either way over 2 s, measured).
+    // colour: about 350 kB a frame, with an uplink budget far above it so the agent keeps
+    // them that large) so that frames piling up anywhere in it would show above the
+    // allocator's noise (about 2 MB either way over 2 s, measured).
     let slave = Path::new(env!("CARGO_BIN_EXE_teleecho-master")).with_file_name("teleecho-slave");
     let agent = KillOnDrop(
         Command::new(slave)
@@ -341,6 +342,8 @@ async fn a_console_that_stalls_resumes_on_the_newest_frame_and_the_agent_does_no
                 "--cloud-precision-mm",
                 "0.1",
                 "--cloud-colour",
+                "--uplink-budget-mbps",
+                "10000",
             ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
