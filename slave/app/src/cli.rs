@@ -127,6 +127,22 @@ pub enum BenchTarget {
         /// Send colours too.
         #[arg(long)]
         colour: bool,
+        /// The simulated patient: MakeHuman parameters as `name=value,...` (gender, age,
+        /// muscle, weight, height, proportions, african, asian, caucasian and the local
+        /// modifiers, e.g. `weight=0.8,belly=0.5`; unnamed ones at their defaults)
+        /// [default: the average adult].
+        #[arg(long, value_name = "SPEC")]
+        body: Option<String>,
+    },
+    /// The simulated camera's CPU per frame (scene, raster, Kinect model), the current
+    /// path against the earlier one in the same run, in virtual time.
+    Camera {
+        /// Frame pairs (both cameras) to time on each path.
+        #[arg(long, default_value_t = 300)]
+        frames: usize,
+        /// The simulated patient, as for `bench cloud --body`.
+        #[arg(long, value_name = "SPEC")]
+        body: Option<String>,
     },
     /// Draco settings (quantisation bits 9-12, speeds, colour) on real frames.
     Draco {

@@ -9,7 +9,7 @@ use teleecho_slave_core::robot::surface::SurfaceView;
 use crate::patient::{PatientError, SimPatient};
 use crate::robot::{SimRobot, SimRobotConfig};
 use teleecho_body::Breathing;
-use teleecho_body::{BodyError, BodyParams, ObjError, PatientPose, load_obj, synthesize};
+use teleecho_body::{BodyError, BodyMesh, BodyParams, ObjError, PatientPose, load_obj, synthesize};
 
 /// Half the width of the linear probe's face, metres: the radius clearances allow for.
 pub const PROBE_RADIUS_M: f64 = 0.02;
@@ -21,6 +21,9 @@ pub enum PatientSource {
     Synthesized(BodyParams),
     /// An OBJ mesh in metres, in the supine bed frame.
     Obj(PathBuf),
+    /// A mesh already built (e.g. a body synthesised with a race mix and local
+    /// modifiers), metres, in the supine bed frame.
+    Mesh(BodyMesh),
 }
 
 /// How to build the simulated ambulance.
@@ -78,6 +81,7 @@ impl World {
         let body = match &options.patient {
             PatientSource::Synthesized(params) => synthesize(params)?,
             PatientSource::Obj(path) => load_obj(path)?,
+            PatientSource::Mesh(mesh) => mesh.clone(),
         };
         let patient = Arc::new(SimPatient::new(
             body.posed(&options.pose),

@@ -33,18 +33,20 @@ struct Received {
     points: usize,
 }
 
-/// `bench cloud`: the whole stream for `seconds`, with `options`.
-pub fn cloud(seconds: f64, options: &CloudSettings, out: &mut impl Write) -> anyhow::Result<()> {
+/// `bench cloud`: the whole stream for `seconds`, with `options`, around the patient of
+/// `world`.
+pub fn cloud(
+    seconds: f64,
+    options: &CloudSettings,
+    world: &WorldOptions,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
     if !(seconds.is_finite() && (1.0..=3600.0).contains(&seconds)) {
         bail!("--seconds must be in [1, 3600]");
     }
     let epoch = clock::now();
-    let ambulance = SimAmbulance::build(
-        &WorldOptions::default(),
-        Some(&SimCameraOptions::default()),
-        clock::now,
-        epoch,
-    )?;
+    let ambulance =
+        SimAmbulance::build(world, Some(&SimCameraOptions::default()), clock::now, epoch)?;
     let world = ambulance
         .camera_world
         .context("the simulated ambulance has no cameras")?;

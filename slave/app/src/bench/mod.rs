@@ -5,8 +5,10 @@
 //! * [`controller`]: one tick of the sans-IO controller per mode, and the simulator's.
 //! * [`robot_loop`]: the real agent's 1 kHz thread with telemetry and a cloud-sized load.
 //! * [`cloud`]: the point-cloud stream end to end in real time.
+//! * [`camera`]: the simulated camera's CPU per frame, current and earlier path.
 //! * [`draco`]: Draco settings on real frames.
 
+pub mod camera;
 pub mod cloud;
 pub mod controller;
 pub mod draco;
@@ -42,6 +44,7 @@ pub async fn run(target: BenchTarget, out: &mut impl Write) -> anyhow::Result<()
             precision_mm,
             speed,
             colour,
+            body,
         } => {
             let mut options = CloudSettings::default();
             if let Some(mm) = voxel_mm {
@@ -55,7 +58,15 @@ pub async fn run(target: BenchTarget, out: &mut impl Write) -> anyhow::Result<()
                 options.codec.decode_speed = speed;
             }
             options.codec.colour = colour;
-            cloud::cloud(seconds, &options, out)
+            cloud::cloud(
+                seconds,
+                &options,
+                &camera::world_options(body.as_deref())?,
+                out,
+            )
+        }
+        BenchTarget::Camera { frames, body } => {
+            camera::camera(frames, &camera::world_options(body.as_deref())?, out)
         }
         BenchTarget::Draco { frames } => draco::draco(frames, &CloudSettings::default(), out),
     }

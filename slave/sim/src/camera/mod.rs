@@ -10,8 +10,11 @@
 
 pub mod arm_geometry;
 pub mod kinect;
+pub mod kinect_pass;
 pub mod markers;
+pub mod noise;
 pub mod raster;
+pub mod reference;
 pub mod rig;
 pub mod scene;
 
@@ -23,6 +26,7 @@ pub use kinect::{
     AxialNoise, ColourModel, DisparityQuantisation, EdgeDropout, GrazingDropout, KinectModel,
     ProjectorShadow,
 };
+pub use kinect_pass::KinectScratch;
 pub use markers::{Marker, default_markers};
 pub use raster::{NO_SURFACE, Raster};
 pub use rig::{SimCamera, default_bed_from_cameras, default_rig, look_at};
@@ -43,10 +47,7 @@ impl Scene {
     /// [`default_markers`] and, if given, the arm at its current joint angles where it
     /// stands.
     pub fn ambulance(surface_in_bed: &BodyMesh, robot: Option<&SimRobot>) -> Scene {
-        let mut scene = Scene::new();
-        scene.add_floor(AMBULANCE_FLOOR_Z_M, FLOOR_HALF_EXTENT_M);
-        scene.add_bed(&Bed::default());
-        scene.add_markers(&default_markers());
+        let mut scene = Scene::ambulance_fixtures();
         scene.add_body(surface_in_bed);
         if let Some(robot) = robot {
             scene.add_arm(
@@ -55,6 +56,17 @@ impl Scene {
                 &robot.arm_sample().joint_positions_rad,
             );
         }
+        scene
+    }
+
+    /// What [`Scene::ambulance`] holds before the patient and the arm: the floor, the
+    /// default bed and the [`default_markers`]. The camera drivers build it once and add
+    /// the breathing patient and the arm per frame.
+    pub fn ambulance_fixtures() -> Scene {
+        let mut scene = Scene::new();
+        scene.add_floor(AMBULANCE_FLOOR_Z_M, FLOOR_HALF_EXTENT_M);
+        scene.add_bed(&Bed::default());
+        scene.add_markers(&default_markers());
         scene
     }
 }

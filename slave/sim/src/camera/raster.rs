@@ -86,6 +86,11 @@ impl Raster {
         &self.depth_m
     }
 
+    /// Inverse of [`Raster::depth_m`] per pixel, 1/m; 0 where no surface is seen.
+    pub fn inv_depth(&self) -> &[f32] {
+        &self.inv_depth
+    }
+
     /// Scene triangle id seen at each pixel, or [`NO_SURFACE`].
     pub fn triangle_ids(&self) -> &[u32] {
         &self.triangle
@@ -107,10 +112,17 @@ impl Raster {
         near_m: f64,
     ) {
         self.clear(intrinsics);
+        // One rotation matrix for all vertices (a quaternion per point costs twice as much).
         let camera_from_bed = bed_from_camera.inverse();
+        let rotation = camera_from_bed.rotation.to_rotation_matrix();
+        let (r, t) = (rotation.matrix(), camera_from_bed.translation.vector);
         self.vertices_in_camera.clear();
-        self.vertices_in_camera
-            .extend(scene.vertices_in_bed().iter().map(|p| camera_from_bed * p));
+        self.vertices_in_camera.extend(
+            scene
+                .vertices_in_bed()
+                .iter()
+                .map(|p| Point3::from(r * p.coords + t)),
+        );
         self.normals_in_camera.clear();
         let near_m = if near_m.is_finite() {
             near_m.max(1e-6)
@@ -125,15 +137,16 @@ impl Raster {
                     .copied()
                     .unwrap_or_else(Point3::origin)
             });
-            let normal = (corners[1] - corners[0])
-                .cross(&(corners[2] - corners[0]))
-                .try_normalize(1e-18)
-                .unwrap_or_else(Vector3::zeros);
+            let cross = (corners[1] - corners[0]).cross(&(corners[2] - corners[0]));
+            // Culled before normalising: half the body faces away from each camera.
+            let facing_away = cross.dot(&corners[0].coords) > 0.0;
+            if facing_away && single_sided.get(id).copied().unwrap_or(false) {
+                self.normals_in_camera.push(Vector3::zeros());
+                continue;
+            }
+            let normal = cross.try_normalize(1e-18).unwrap_or_else(Vector3::zeros);
             self.normals_in_camera.push(normal.cast::<f32>());
-            let facing_away = normal.dot(&corners[0].coords) > 0.0;
-            if normal == Vector3::zeros()
-                || (facing_away && single_sided.get(id).copied().unwrap_or(false))
-            {
+            if normal == Vector3::zeros() {
                 continue;
             }
             self.draw_clipped(&corners, id as u32, intrinsics, near_m);
@@ -146,14 +159,11 @@ impl Raster {
         self.width = intrinsics.width as usize;
         self.height = intrinsics.height as usize;
         let n = self.width * self.height;
-        for (buffer, value) in [
-            (&mut self.inv_depth, 0.0),
-            (&mut self.depth_m, 0.0),
-            (&mut self.cos_incidence, 0.0),
-        ] {
-            buffer.clear();
-            buffer.resize(n, value);
-        }
+        // Depth and incidence are written for every pixel by `resolve`.
+        self.inv_depth.clear();
+        self.inv_depth.resize(n, 0.0);
+        self.depth_m.resize(n, 0.0);
+        self.cos_incidence.resize(n, 0.0);
         self.triangle.clear();
         self.triangle.resize(n, NO_SURFACE);
     }
@@ -379,6 +389,7 @@ impl Raster {
                 .zip(self.depth_m.iter_mut().zip(self.cos_incidence.iter_mut())),
         ) {
             let Some(n) = self.normals_in_camera.get(tri as usize) else {
+                (*depth, *cos) = (0.0, 0.0);
                 continue;
             };
             *depth = 1.0 / iz;

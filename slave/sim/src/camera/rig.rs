@@ -9,11 +9,11 @@
 //! patient (intended); `cam1` on the patient's left (bed +x).
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use rand::SeedableRng;
-use rand::rngs::SmallRng;
 use teleecho_slave_core::perception::{CameraInfo, Intrinsics, RgbdFrame};
 
 use super::kinect::KinectModel;
+use super::kinect_pass::KinectScratch;
+use super::noise::frame_key;
 use super::raster::Raster;
 use super::scene::Scene;
 
@@ -60,8 +60,9 @@ pub fn default_bed_from_cameras() -> [Isometry3<f64>; 2] {
     DEFAULT_EYES_IN_BED.map(|eye| look_at(&Point3::from(eye), &target, &Vector3::z()))
 }
 
-/// One simulated RGB-D camera: a Kinect v1 with its pose, depth model and random state,
-/// and the render buffers it reuses from frame to frame.
+/// One simulated RGB-D camera: a Kinect v1 with its pose, depth model and noise seed, and
+/// the render buffers and tables it reuses from frame to frame. The `n`-th frame it
+/// renders draws its noise from `(seed, n)` only (see [`super::noise`]).
 #[derive(Debug, Clone)]
 pub struct SimCamera {
     /// Static facts (id, intrinsics, rate, range) as a real driver reports them.
@@ -71,9 +72,12 @@ pub struct SimCamera {
     /// How true depth becomes a reading; its range is the one that applies (keep
     /// `info`'s range equal to it, as [`SimCamera::new`] does).
     pub model: KinectModel,
-    rng: SmallRng,
+    /// Seed of the noise; frame `n`'s random bits are keyed by `(seed, n)`.
+    seed: u64,
+    /// Frames rendered so far.
+    frames: u64,
     raster: Raster,
-    mask: Vec<u8>,
+    scratch: KinectScratch,
 }
 
 impl SimCamera {
@@ -90,9 +94,10 @@ impl SimCamera {
             },
             bed_from_camera,
             model,
-            rng: SmallRng::seed_from_u64(seed),
+            seed,
+            frames: 0,
             raster: Raster::new(),
-            mask: Vec::new(),
+            scratch: KinectScratch::new(),
         }
     }
 
@@ -117,11 +122,12 @@ impl SimCamera {
         self.model.apply(
             &self.raster,
             scene.triangle_rgb(),
-            &mut self.rng,
-            &mut self.mask,
+            frame_key(self.seed, self.frames),
+            &mut self.scratch,
             &mut frame.depth_mm,
             &mut frame.rgb,
         );
+        self.frames += 1;
         frame.camera_id.clone_from(&self.info.id);
         frame.capture_time_s = capture_time_s;
         frame.intrinsics = intrinsics;

@@ -94,6 +94,11 @@ impl Scene {
         &self.vertices_in_bed
     }
 
+    /// Vertex positions to move in place (e.g. a breathing patient's), bed frame, metres.
+    pub fn vertices_in_bed_mut(&mut self) -> &mut [Point3<f64>] {
+        &mut self.vertices_in_bed
+    }
+
     /// Triangles as indices into [`Scene::vertices_in_bed`]; a triangle's id is its index.
     pub fn triangles(&self) -> &[[u32; 3]] {
         &self.triangles

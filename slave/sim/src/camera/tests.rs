@@ -419,8 +419,7 @@ fn render_time() {
         &crate::robot::HOME_RAD,
     );
     parts.push(("arm", s));
-    let mut sink = (Vec::new(), Vec::new(), Vec::new());
-    let mut rng = <rand::rngs::SmallRng as rand::SeedableRng>::seed_from_u64(1);
+    let mut sink = (KinectScratch::new(), Vec::new(), Vec::new());
     let k = rig[0].info.intrinsics;
     raster.render(&scene, &rig[0].bed_from_camera, &k, rig::NEAR_PLANE_M);
     for (name, model) in [
@@ -433,7 +432,7 @@ fn render_time() {
             model.apply(
                 &raster,
                 scene.triangle_rgb(),
-                &mut rng,
+                1,
                 &mut sink.0,
                 &mut sink.1,
                 &mut sink.2,

@@ -26,6 +26,8 @@ pub struct SimCameraWorld {
     joints_rad: Mutex<[f64; JOINTS]>,
     /// The scene of the latest frame index, built once for all cameras.
     scene: Mutex<Option<(u64, Arc<Scene>)>>,
+    /// The patient at rest on the bed with the ambulance's fixtures, built once.
+    template: BreathingScene,
     epoch: Instant,
     clock: Clock,
     rate_hz: f64,
@@ -54,6 +56,7 @@ impl SimCameraWorld {
         real_time: bool,
     ) -> Arc<SimCameraWorld> {
         Arc::new(SimCameraWorld {
+            template: BreathingScene::new(&patient),
             patient,
             arm,
             bed_from_robot_base,
@@ -88,10 +91,59 @@ impl SimCameraWorld {
             return Arc::clone(scene);
         }
         let joints = *self.joints_rad.lock().unwrap_or_else(|p| p.into_inner());
-        let mut scene = Scene::ambulance(&self.patient.surface_at(time_s), None);
+        let mut scene = self.template.at(&self.patient, time_s);
         scene.add_arm(&self.arm, &self.bed_from_robot_base, &joints);
         let scene = Arc::new(scene);
         *cache = Some((index, Arc::clone(&scene)));
+        scene
+    }
+}
+
+/// The ambulance's scene with the patient at rest, and how far each of the patient's
+/// vertices rises at full inhalation: per frame, the scene is this one with the body's
+/// vertices raised by the breathing phase times their peak, the same vertices
+/// [`SimPatient::surface_at`] gives (its displacement is the phase times a fixed spatial
+/// profile), without rebuilding the body mesh and the fixtures.
+struct BreathingScene {
+    scene: Scene,
+    /// The body's first vertex in `scene`.
+    body_first: usize,
+    /// Each body vertex's rise at full inhalation (`+z`), metres; empty if it does not
+    /// breathe.
+    peak_dz_m: Vec<f64>,
+}
+
+impl BreathingScene {
+    fn new(patient: &SimPatient) -> BreathingScene {
+        let mut scene = Scene::ambulance_fixtures();
+        let body_first = scene.vertices_in_bed().len();
+        scene.add_body(patient.mesh());
+        let peak_dz_m = match patient.landmarks() {
+            Some(landmarks) => patient
+                .mesh()
+                .vertices_m
+                .iter()
+                .map(|v| patient.breathing().peak_displacement_m(landmarks, v).z)
+                .collect(),
+            None => Vec::new(),
+        };
+        BreathingScene {
+            scene,
+            body_first,
+            peak_dz_m,
+        }
+    }
+
+    /// The scene at `time_s`, without the arm.
+    fn at(&self, patient: &SimPatient, time_s: f64) -> Scene {
+        let mut scene = self.scene.clone();
+        let phase = patient.breathing().phase(time_s);
+        if phase != 0.0 {
+            let body = scene.vertices_in_bed_mut().iter_mut().skip(self.body_first);
+            for (v, &peak) in body.zip(&self.peak_dz_m) {
+                v.z += phase * peak;
+            }
+        }
         scene
     }
 }
@@ -158,4 +210,31 @@ pub fn sim_marker_specs(robot_base_from_bed: &nalgebra::Isometry3<f64>) -> Vec<M
             centre_in_robot_base: robot_base_from_bed * m.centre_in_bed,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{World, WorldOptions};
+
+    #[test]
+    fn the_breathing_scene_is_the_ambulance_with_the_patient_of_that_time() {
+        let world = World::build(&WorldOptions::default()).expect("default world");
+        let template = BreathingScene::new(&world.patient);
+        assert!(!template.peak_dz_m.is_empty());
+        let period_s = world.patient.breathing().period_s();
+        let mut moved = 0.0f64;
+        for t_s in [0.0, 0.3 * period_s, 0.55 * period_s, 2.1 * period_s] {
+            let expected = Scene::ambulance(&world.patient.surface_at(t_s), None);
+            let got = template.at(&world.patient, t_s);
+            assert_eq!(got, expected, "at {t_s} s");
+            let rest = &template.scene.vertices_in_bed()[template.body_first..];
+            let now = &got.vertices_in_bed()[template.body_first..];
+            for (a, b) in rest.iter().zip(now) {
+                moved = moved.max(b.z - a.z);
+            }
+        }
+        // The belly rises by its amplitude (1.5 cm by default) near full inhalation.
+        assert!(moved > 0.01, "largest rise {moved} m");
+    }
 }
