@@ -130,7 +130,12 @@ impl Raster {
             1e-6
         };
         let single_sided = scene.single_sided();
-        for (id, t) in scene.triangles().iter().enumerate() {
+        // Normals are indexed by triangle id; drawing runs last to first, as the scenes
+        // add what is nearest the cameras (patient, arm) after what lies behind it (floor,
+        // bed), so most farther pixels fail the depth test instead of being overwritten.
+        self.normals_in_camera
+            .resize(scene.triangles().len(), Vector3::zeros());
+        for (id, t) in scene.triangles().iter().enumerate().rev() {
             let corners = t.map(|i| {
                 self.vertices_in_camera
                     .get(i as usize)
@@ -141,11 +146,12 @@ impl Raster {
             // Culled before normalising: half the body faces away from each camera.
             let facing_away = cross.dot(&corners[0].coords) > 0.0;
             if facing_away && single_sided.get(id).copied().unwrap_or(false) {
-                self.normals_in_camera.push(Vector3::zeros());
                 continue;
             }
             let normal = cross.try_normalize(1e-18).unwrap_or_else(Vector3::zeros);
-            self.normals_in_camera.push(normal.cast::<f32>());
+            if let Some(n) = self.normals_in_camera.get_mut(id) {
+                *n = normal.cast::<f32>();
+            }
             if normal == Vector3::zeros() {
                 continue;
             }
@@ -310,18 +316,18 @@ impl Raster {
                 let base = v as usize * width;
                 let start = base + first as usize;
                 let end = base + (u0 + hi) as usize + 1;
-                let mut iz = inv_z[0] + a * (first as f64 - x0) + b * (v as f64 - y0);
+                let iz0 = (inv_z[0] + a * (first as f64 - x0) + b * (v as f64 - y0)) as f32;
+                let a32 = a as f32;
                 if let (Some(depths), Some(ids)) = (
                     self.inv_depth.get_mut(start..end),
                     self.triangle.get_mut(start..end),
                 ) {
-                    for (depth, tri) in depths.iter_mut().zip(ids.iter_mut()) {
-                        let izf = iz as f32;
-                        if izf > *depth {
-                            *depth = izf;
-                            *tri = id;
-                        }
-                        iz += a;
+                    // Branch-free, no carried sum: the compiler vectorises this loop.
+                    for (j, (depth, tri)) in depths.iter_mut().zip(ids.iter_mut()).enumerate() {
+                        let izf = iz0 + a32 * j as f32;
+                        let nearer = izf > *depth;
+                        *depth = if nearer { izf } else { *depth };
+                        *tri = if nearer { id } else { *tri };
                     }
                 }
             }
