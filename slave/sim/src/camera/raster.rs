@@ -86,6 +86,11 @@ impl Raster {
         &self.depth_m
     }
 
+    /// Inverse of [`Raster::depth_m`] per pixel, 1/m; 0 where no surface is seen.
+    pub fn inv_depth(&self) -> &[f32] {
+        &self.inv_depth
+    }
+
     /// Scene triangle id seen at each pixel, or [`NO_SURFACE`].
     pub fn triangle_ids(&self) -> &[u32] {
         &self.triangle
@@ -107,10 +112,17 @@ impl Raster {
         near_m: f64,
     ) {
         self.clear(intrinsics);
+        // One rotation matrix for all vertices (a quaternion per point costs twice as much).
         let camera_from_bed = bed_from_camera.inverse();
+        let rotation = camera_from_bed.rotation.to_rotation_matrix();
+        let (r, t) = (rotation.matrix(), camera_from_bed.translation.vector);
         self.vertices_in_camera.clear();
-        self.vertices_in_camera
-            .extend(scene.vertices_in_bed().iter().map(|p| camera_from_bed * p));
+        self.vertices_in_camera.extend(
+            scene
+                .vertices_in_bed()
+                .iter()
+                .map(|p| Point3::from(r * p.coords + t)),
+        );
         self.normals_in_camera.clear();
         let near_m = if near_m.is_finite() {
             near_m.max(1e-6)
@@ -118,22 +130,29 @@ impl Raster {
             1e-6
         };
         let single_sided = scene.single_sided();
-        for (id, t) in scene.triangles().iter().enumerate() {
+        // Normals are indexed by triangle id; drawing runs last to first, as the scenes
+        // add what is nearest the cameras (patient, arm) after what lies behind it (floor,
+        // bed), so most farther pixels fail the depth test instead of being overwritten.
+        self.normals_in_camera
+            .resize(scene.triangles().len(), Vector3::zeros());
+        for (id, t) in scene.triangles().iter().enumerate().rev() {
             let corners = t.map(|i| {
                 self.vertices_in_camera
                     .get(i as usize)
                     .copied()
                     .unwrap_or_else(Point3::origin)
             });
-            let normal = (corners[1] - corners[0])
-                .cross(&(corners[2] - corners[0]))
-                .try_normalize(1e-18)
-                .unwrap_or_else(Vector3::zeros);
-            self.normals_in_camera.push(normal.cast::<f32>());
-            let facing_away = normal.dot(&corners[0].coords) > 0.0;
-            if normal == Vector3::zeros()
-                || (facing_away && single_sided.get(id).copied().unwrap_or(false))
-            {
+            let cross = (corners[1] - corners[0]).cross(&(corners[2] - corners[0]));
+            // Culled before normalising: half the body faces away from each camera.
+            let facing_away = cross.dot(&corners[0].coords) > 0.0;
+            if facing_away && single_sided.get(id).copied().unwrap_or(false) {
+                continue;
+            }
+            let normal = cross.try_normalize(1e-18).unwrap_or_else(Vector3::zeros);
+            if let Some(n) = self.normals_in_camera.get_mut(id) {
+                *n = normal.cast::<f32>();
+            }
+            if normal == Vector3::zeros() {
                 continue;
             }
             self.draw_clipped(&corners, id as u32, intrinsics, near_m);
@@ -146,14 +165,11 @@ impl Raster {
         self.width = intrinsics.width as usize;
         self.height = intrinsics.height as usize;
         let n = self.width * self.height;
-        for (buffer, value) in [
-            (&mut self.inv_depth, 0.0),
-            (&mut self.depth_m, 0.0),
-            (&mut self.cos_incidence, 0.0),
-        ] {
-            buffer.clear();
-            buffer.resize(n, value);
-        }
+        // Depth and incidence are written for every pixel by `resolve`.
+        self.inv_depth.clear();
+        self.inv_depth.resize(n, 0.0);
+        self.depth_m.resize(n, 0.0);
+        self.cos_incidence.resize(n, 0.0);
         self.triangle.clear();
         self.triangle.resize(n, NO_SURFACE);
     }
@@ -300,18 +316,18 @@ impl Raster {
                 let base = v as usize * width;
                 let start = base + first as usize;
                 let end = base + (u0 + hi) as usize + 1;
-                let mut iz = inv_z[0] + a * (first as f64 - x0) + b * (v as f64 - y0);
+                let iz0 = (inv_z[0] + a * (first as f64 - x0) + b * (v as f64 - y0)) as f32;
+                let a32 = a as f32;
                 if let (Some(depths), Some(ids)) = (
                     self.inv_depth.get_mut(start..end),
                     self.triangle.get_mut(start..end),
                 ) {
-                    for (depth, tri) in depths.iter_mut().zip(ids.iter_mut()) {
-                        let izf = iz as f32;
-                        if izf > *depth {
-                            *depth = izf;
-                            *tri = id;
-                        }
-                        iz += a;
+                    // Branch-free, no carried sum: the compiler vectorises this loop.
+                    for (j, (depth, tri)) in depths.iter_mut().zip(ids.iter_mut()).enumerate() {
+                        let izf = iz0 + a32 * j as f32;
+                        let nearer = izf > *depth;
+                        *depth = if nearer { izf } else { *depth };
+                        *tri = if nearer { id } else { *tri };
                     }
                 }
             }
@@ -379,6 +395,7 @@ impl Raster {
                 .zip(self.depth_m.iter_mut().zip(self.cos_incidence.iter_mut())),
         ) {
             let Some(n) = self.normals_in_camera.get(tri as usize) else {
+                (*depth, *cos) = (0.0, 0.0);
                 continue;
             };
             *depth = 1.0 / iz;
