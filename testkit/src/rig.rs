@@ -5,9 +5,13 @@
 
 use nalgebra::{Isometry3, Vector3};
 use teleecho_body::{BodyMesh, Breathing};
+use teleecho_cloud::DracoParams;
 use teleecho_slave_core::perception::{Cloud, CropBox, VoxelGrid, VoxelOrder, deproject_cropped};
 use teleecho_slave_sim::camera::{KinectModel, Scene, SimCamera, default_bed_from_cameras};
 use teleecho_slave_sim::{SimPatient, SimRobot, SimRobotConfig};
+
+/// The stream's voxel size at the agent's default settings, metres.
+const DEFAULT_VOXEL_M: f64 = 0.010;
 
 /// The simulated ambulance's cameras rendering one world into streamed clouds.
 pub struct Rig {
@@ -22,6 +26,8 @@ pub struct Rig {
     voxels: VoxelGrid,
     merged: Cloud,
     out: Cloud,
+    voxel_m: f64,
+    precision_m: Option<f64>,
 }
 
 impl Rig {
@@ -57,10 +63,22 @@ impl Rig {
             voxels: VoxelGrid::new(),
             merged: Cloud::default(),
             out: Cloud::default(),
+            voxel_m: DEFAULT_VOXEL_M,
+            precision_m: None,
         }
     }
 
-    /// The cloud at `t_s` (robot base frame, metres): both cameras, cropped, 10 mm voxels.
+    /// Streams at other settings: `voxel_m` voxels and, with `precision_m`, the positions
+    /// as the console decodes them after the Draco codec quantised them to that precision
+    /// (what the agent sends under a tighter uplink budget).
+    pub fn with_stream_settings(mut self, voxel_m: f64, precision_m: Option<f64>) -> Rig {
+        self.voxel_m = voxel_m;
+        self.precision_m = precision_m;
+        self
+    }
+
+    /// The cloud at `t_s` (robot base frame, metres): both cameras, cropped, 10 mm voxels
+    /// (or the settings of [`Rig::with_stream_settings`]).
     pub fn cloud(&mut self, t_s: f64) -> Vec<[f32; 3]> {
         let mut scene = Scene::ambulance(&self.patient.surface_at(t_s), None);
         scene.add_arm(
@@ -83,9 +101,25 @@ impl Rig {
             .unwrap();
         }
         self.voxels
-            .downsample(&self.merged, 0.010, VoxelOrder::default(), &mut self.out)
+            .downsample(
+                &self.merged,
+                self.voxel_m,
+                VoxelOrder::default(),
+                &mut self.out,
+            )
             .unwrap();
-        self.out.points_m.clone()
+        match self.precision_m {
+            None => self.out.points_m.clone(),
+            Some(precision_m) => {
+                let params = DracoParams {
+                    precision_m,
+                    colour: false,
+                    ..DracoParams::default()
+                };
+                let encoded = teleecho_cloud::encode(&self.out.points_m, None, &params).unwrap();
+                teleecho_cloud::decode(&encoded.bytes).unwrap().points_m
+            }
+        }
     }
 
     /// The true skin at `t_s`, bed frame.

@@ -8,7 +8,10 @@
 //! changes the tracked frame count (default 300, 10 s of stream); `-- --dump DIR` also
 //! writes each tracked frame's cloud and the tracker's ICP source for it (the previous
 //! fit's shape and pose) for the Open3D reference (`bench/open3d/run.sh`), and times a
-//! rigid-only tracker on the same clouds.
+//! rigid-only tracker on the same clouds. `-- --voxel-mm V --precision-mm P` fits clouds
+//! streamed at those settings, the positions through the Draco codec: the settings the
+//! uplink budget chooses (`teleecho-slave bench budget` prints them for each budget). The
+//! default is 10 mm voxels, unquantised.
 #![allow(
     clippy::print_stdout,
     clippy::unwrap_used,
@@ -63,6 +66,21 @@ fn main() {
     }
 }
 
+/// A number given as `--name VALUE`.
+fn arg(name: &str) -> Option<f64> {
+    std::env::args()
+        .skip_while(|a| a != name)
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+}
+
+/// A rig streaming at the settings the command line asks for.
+fn rig(body: teleecho_body::BodyMesh, breathing: Breathing, seed: u64) -> Rig {
+    let voxel_m = arg("--voxel-mm").map_or(0.010, |mm| mm * 1e-3);
+    let precision_m = arg("--precision-mm").map(|mm| mm * 1e-3);
+    Rig::new(body, breathing, seed).with_stream_settings(voxel_m, precision_m)
+}
+
 fn acquisition(eval: &EvalModel, only: Option<usize>) {
     let options = fit_options();
     let (mut rms, mut rot, mut acquire_ms) = (Vec::new(), Vec::new(), Vec::new());
@@ -70,7 +88,7 @@ fn acquisition(eval: &EvalModel, only: Option<usize>) {
         if only.is_some_and(|o| o != i) {
             continue;
         }
-        let mut rig = Rig::new(body, Breathing::off(), 100 + i as u64);
+        let mut rig = rig(body, Breathing::off(), 100 + i as u64);
         let cloud = rig.cloud(0.0);
         let guess = if std::env::args().any(|a| a == "--truth") {
             let mean = teleecho_master_core::fit::Fit {
@@ -187,7 +205,7 @@ fn tracking(eval: &EvalModel, frames: usize) {
         .nth(1)
         .map(PathBuf::from);
     let body = synthesize(&BodyParams::default()).unwrap();
-    let mut rig = Rig::new(body, Breathing::default(), 7);
+    let mut rig = rig(body, Breathing::default(), 7);
     let points = breathing_points(&rig.surface_in_bed(0.0));
     let options = fit_options();
     let mut tracker = Tracker::new(Arc::new(eval.model.clone()), options.clone()).unwrap();
