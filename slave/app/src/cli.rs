@@ -133,10 +133,11 @@ pub enum BenchTarget {
         /// Send colours too.
         #[arg(long)]
         colour: bool,
-        /// The simulated patient: MakeHuman parameters as `name=value,...` (gender, age,
-        /// muscle, weight, height, proportions, african, asian, caucasian and the local
-        /// modifiers, e.g. `weight=0.8,belly=0.5`; unnamed ones at their defaults)
-        /// [default: the average adult].
+        /// The simulated patient: `N` for held-out test body N (0-9), or MakeHuman
+        /// parameters as `name=value,...` (gender, age, muscle, weight, height,
+        /// proportions, african, asian, caucasian and the local modifiers, e.g.
+        /// `weight=0.8,belly=0.5`; unnamed ones at their defaults) [default: the average
+        /// adult].
         #[arg(long, value_name = "SPEC")]
         body: Option<String>,
     },
@@ -169,9 +170,9 @@ pub enum BenchTarget {
         /// When it steps back up to `--from-mbps`, seconds (past `--seconds`: never).
         #[arg(long, default_value_t = 26.0)]
         rise_at_s: f64,
-        /// Patient: held-out body N (0-9) of the test bodies instead of the default adult.
-        #[arg(long, value_name = "N")]
-        body: Option<usize>,
+        /// The simulated patient, as for `bench cloud --body`.
+        #[arg(long, value_name = "SPEC")]
+        body: Option<String>,
         /// Write the last frame's cloud at each budget as `budget_<mbps>.xyz` (metres,
         /// robot base frame) into this directory.
         #[arg(long, value_name = "DIR")]

@@ -19,7 +19,6 @@ use anyhow::{Context, bail};
 use teleecho_slave_agent::CloudSettings;
 use teleecho_slave_agent::budget::{MBIT, Stream};
 use teleecho_slave_sim::drivers::SimCameraOptions;
-use teleecho_slave_sim::{PatientSource, WorldOptions};
 
 /// The cameras' frame rate the virtual clock runs at, hertz.
 const FRAME_RATE_HZ: f64 = 30.0;
@@ -46,8 +45,8 @@ pub struct BudgetBench {
     pub step_at_s: f64,
     /// When it steps back up, seconds.
     pub rise_at_s: f64,
-    /// Held-out body N instead of the default patient.
-    pub body: Option<usize>,
+    /// The patient, as `--body` names it (bench/patient.rs); `None`: the default adult.
+    pub body: Option<String>,
     /// Where to write each phase's last cloud.
     pub dump: Option<PathBuf>,
 }
@@ -88,7 +87,7 @@ pub fn budget(options: &BudgetBench, out: &mut impl Write) -> anyhow::Result<()>
     if !(o.step_at_s > 1.0 && o.step_at_s < o.seconds - 2.0 && o.rise_at_s > o.step_at_s + 2.0) {
         bail!("want 1 s < --step-at-s < --seconds - 2 s and --rise-at-s > --step-at-s + 2 s");
     }
-    let (world, patient) = world(o.body)?;
+    let (world, patient) = super::patient::world_options(o.body.as_deref())?;
     let settings = CloudSettings::default();
     let mut perception = virtual_perception(&world, &settings, &SimCameraOptions::default())?;
     perception
@@ -171,32 +170,6 @@ pub fn budget(options: &BudgetBench, out: &mut impl Write) -> anyhow::Result<()>
         },
         out,
     )
-}
-
-/// The world, and a name for its patient.
-fn world(body: Option<usize>) -> anyhow::Result<(WorldOptions, String)> {
-    let Some(n) = body else {
-        return Ok((WorldOptions::default(), "the default adult".into()));
-    };
-    let bodies = teleecho_testkit::bodies::unseen_bodies();
-    let count = bodies.len();
-    let (label, mesh) = bodies
-        .into_iter()
-        .nth(n)
-        .with_context(|| format!("--body {n}: there are {count} held-out bodies"))?;
-    let path = std::env::temp_dir().join(format!(
-        "teleecho-bench-budget-{}-{n}.obj",
-        std::process::id()
-    ));
-    mesh.write_obj(&path)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok((
-        WorldOptions {
-            patient: PatientSource::Obj(path),
-            ..WorldOptions::default()
-        },
-        format!("held-out {label}"),
-    ))
 }
 
 struct Report<'a> {

@@ -11,60 +11,15 @@
 use std::io::Write;
 
 use anyhow::{Context, bail};
-use teleecho_body::{BodyParams, LocalTargets, RaceMix, synthesize_with_local};
 use teleecho_link::clock;
 use teleecho_slave_core::perception::RgbdFrame;
 use teleecho_slave_sim::camera::reference::ReferenceCamera;
 use teleecho_slave_sim::camera::rig::KINECT_RATE_HZ;
 use teleecho_slave_sim::camera::{KinectModel, Scene, SimCamera};
 use teleecho_slave_sim::drivers::{SimAmbulance, SimCameraOptions};
-use teleecho_slave_sim::{PatientSource, World, WorldOptions};
+use teleecho_slave_sim::{World, WorldOptions};
 
 use super::quantile_ms;
-
-/// The world of `bench cloud --body` / `bench camera --body`: the default one, or its
-/// patient synthesised from `spec` (`name=value,...`: the six MakeHuman macro parameters,
-/// the three race shares, the local modifiers; the rest at their defaults).
-pub fn world_options(spec: Option<&str>) -> anyhow::Result<WorldOptions> {
-    let mut world = WorldOptions::default();
-    let Some(spec) = spec else {
-        return Ok(world);
-    };
-    let mut params = BodyParams::default();
-    let mut race = RaceMix::default();
-    let mut local = Vec::new();
-    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (name, value) = item
-            .split_once('=')
-            .with_context(|| format!("--body item {item:?} is not name=value"))?;
-        let parsed = || -> anyhow::Result<f64> {
-            value
-                .trim()
-                .parse()
-                .with_context(|| format!("--body {name}: {value:?} is not a number"))
-        };
-        match name.trim() {
-            "gender" => params.gender = parsed()?,
-            "age" => params.age = parsed()?,
-            "muscle" => params.muscle = parsed()?,
-            "weight" => params.weight = parsed()?,
-            "height" => params.height = parsed()?,
-            "proportions" => params.proportions = parsed()?,
-            "african" => race.african = parsed()?,
-            "asian" => race.asian = parsed()?,
-            "caucasian" => race.caucasian = parsed()?,
-            _ => local.push(item),
-        }
-    }
-    let local: LocalTargets = local
-        .join(",")
-        .parse()
-        .map_err(|e| anyhow::anyhow!("--body: {e}"))?;
-    let mesh = synthesize_with_local(&params, &race, &local)
-        .map_err(|e| anyhow::anyhow!("--body: {e}"))?;
-    world.patient = PatientSource::Mesh(mesh);
-    Ok(world)
-}
 
 /// CPU time this thread has run, seconds (Linux's scheduler statistics; `None` elsewhere).
 fn thread_cpu_s() -> Option<f64> {

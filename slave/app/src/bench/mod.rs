@@ -15,6 +15,7 @@ pub mod cloud;
 pub mod controller;
 pub mod draco;
 mod load;
+mod patient;
 pub mod robot_loop;
 
 use std::collections::BTreeMap;
@@ -63,12 +64,12 @@ pub async fn run(target: BenchTarget, out: &mut impl Write) -> anyhow::Result<()
             cloud::cloud(
                 seconds,
                 &options,
-                &camera::world_options(body.as_deref())?,
+                &patient::world_options(body.as_deref())?.0,
                 out,
             )
         }
         BenchTarget::Camera { frames, body } => {
-            camera::camera(frames, &camera::world_options(body.as_deref())?, out)
+            camera::camera(frames, &patient::world_options(body.as_deref())?.0, out)
         }
         BenchTarget::Budget {
             seconds,
